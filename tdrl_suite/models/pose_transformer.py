@@ -1,0 +1,144 @@
+"""The T-DRL pose transformer (paper Section 2.2.1, Figure 2) as a Flax module.
+
+Inputs are M grasp affordances (x, y, z, roll, pitch, yaw) of one object and N−1 reference
+finger poses from that object's grasp library; the output is the finger pose (22 joints,
+``FINGER_JOINTS`` order) for the FIRST affordance.
+
+- Affordance encoder: multi-head self-attention over the affordance tokens, a residual that
+  concatenates the original tokens, layer norm, two feed-forward layers.
+- Hand-pose encoder: the same block over the reference-pose tokens.
+- Decoder: cross-attention with Q from the encoded poses and K, V from the encoded
+  affordances, the same concatenating residual / layer norm / feed-forward, a mean over the
+  pose tokens and a linear read-out of 22 joint values.
+
+Design choices the paper leaves open:
+- No positional encoding. Attention is permutation-equivariant over tokens, and the mean
+  over pose tokens makes the output invariant to the order of the reference poses and of
+  affordances 2..M. The first affordance is the one the pose is predicted for, so its token
+  carries an extra indicator feature (1 for the first, 0 for the others); without it the
+  output could not depend on which affordance is the target.
+- Joint limits: the read-out is squashed into each joint's range,
+  ``low + (high − low) · sigmoid(z)``, so every output lies strictly within the limits at
+  training and inference alike (no clipping).
+- Input scaling: affordances are standardised with the training set's mean / std (held in the
+  ``stats`` variable collection, saved with the parameters); reference poses are mapped to
+  [−1, 1] by the joint ranges.
+- Optional boolean masks drop tokens from attention and from the pose mean, for callers with
+  fewer valid tokens than M or N−1 (the first affordance must stay valid).
+"""
+
+import dataclasses
+from typing import Optional
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES, FINGER_JOINTS
+
+AFFORDANCE_DIM = 6
+NUM_FINGER_JOINTS = len(FINGER_JOINTS)
+
+
+@dataclasses.dataclass(frozen=True)
+class PoseTransformerConfig:
+    """Sizes of the pose transformer.
+
+    Attributes:
+      num_heads: attention heads h; d_model = h · head_dim.
+      head_dim: d_k = d_v per head; the paper uses 4.
+      ff_dim: width of the first feed-forward layer of each block.
+      num_affordances: M, affordance tokens per example (the paper's tuples have 5).
+      num_reference_poses: N − 1, reference-pose tokens per example (the paper's 4).
+    """
+
+    num_heads: int = 8
+    head_dim: int = 4
+    ff_dim: int = 128
+    num_affordances: int = 5
+    num_reference_poses: int = 4
+
+    @property
+    def d_model(self) -> int:
+        return self.num_heads * self.head_dim
+
+
+def scaled_inputs(module: nn.Module, affordances, reference_poses):
+    """Standardised affordances and [−1, 1]-scaled reference poses; declares ``stats``."""
+    mean = module.variable("stats", "affordance_mean", jnp.zeros, (AFFORDANCE_DIM,))
+    std = module.variable("stats", "affordance_std", jnp.ones, (AFFORDANCE_DIM,))
+    low, high = _joint_limits()
+    return (affordances - mean.value) / std.value, 2.0 * (reference_poses - low) / (high - low) - 1.0
+
+
+def squash_to_limits(logits):
+    """Maps unbounded read-outs strictly into each finger joint's range."""
+    low, high = _joint_limits()
+    return low + (high - low) * nn.sigmoid(logits)
+
+
+def _joint_limits():
+    return tuple(jnp.asarray(FINGER_JOINT_RANGES[:, i], jnp.float32) for i in (0, 1))
+
+
+def _key_mask(mask: Optional[jax.Array], num_queries: int) -> Optional[jax.Array]:
+    """(B, T_k) token mask → (B, 1, T_q, T_k) attention mask, or None."""
+    if mask is None:
+        return None
+    batch, num_keys = mask.shape
+    return jnp.broadcast_to(mask[:, None, None, :], (batch, 1, num_queries, num_keys))
+
+
+class AttentionBlock(nn.Module):
+    """Attention, concatenating residual, layer norm, two feed-forward layers (Figure 2).
+
+    With ``context=None`` it is the encoders' self-attention; otherwise Q comes from
+    ``tokens`` and K, V from ``context`` (the decoder).
+    """
+
+    config: PoseTransformerConfig
+
+    @nn.compact
+    def __call__(self, tokens, context=None, context_mask=None):
+        context = tokens if context is None else context
+        attended = nn.MultiHeadDotProductAttention(
+            num_heads=self.config.num_heads,
+            qkv_features=self.config.d_model,
+            out_features=self.config.d_model,
+        )(tokens, context, mask=_key_mask(context_mask, tokens.shape[-2]))
+        hidden = nn.LayerNorm()(jnp.concatenate([attended, tokens], axis=-1))
+        hidden = nn.relu(nn.Dense(self.config.ff_dim)(hidden))
+        return nn.Dense(self.config.d_model)(hidden)
+
+
+class PoseTransformer(nn.Module):
+    """(B, M, 6) affordances, (B, N−1, 22) reference poses → (B, 22) finger pose."""
+
+    config: PoseTransformerConfig
+
+    @nn.compact
+    def __call__(self, affordances, reference_poses, affordance_mask=None, pose_mask=None):
+        affordances, pose_tokens = scaled_inputs(self, affordances, reference_poses)
+        is_target = jnp.zeros(affordances.shape[:-1] + (1,)).at[..., 0, :].set(1.0)
+        affordance_tokens = jnp.concatenate([affordances, is_target], axis=-1)
+
+        encoded_affordances = AttentionBlock(self.config, name="affordance_encoder")(
+            affordance_tokens, context_mask=affordance_mask)
+        encoded_poses = AttentionBlock(self.config, name="pose_encoder")(
+            pose_tokens, context_mask=pose_mask)
+        decoded = AttentionBlock(self.config, name="decoder")(
+            encoded_poses, encoded_affordances, context_mask=affordance_mask)
+
+        weights = jnp.ones(decoded.shape[:-1]) if pose_mask is None else pose_mask.astype(float)
+        pooled = jnp.einsum("bt,btd->bd", weights, decoded) / weights.sum(-1, keepdims=True)
+        return squash_to_limits(nn.Dense(NUM_FINGER_JOINTS, name="readout")(pooled))
+
+
+def affordance_stats(affordances: np.ndarray) -> dict:
+    """Per-dimension mean / std of (n, M, 6) affordances, for the ``stats`` collection."""
+    flat = np.asarray(affordances, np.float64).reshape(-1, AFFORDANCE_DIM)
+    return {
+        "affordance_mean": jnp.asarray(flat.mean(0), jnp.float32),
+        "affordance_std": jnp.asarray(np.maximum(flat.std(0), 1e-6), jnp.float32),
+    }
