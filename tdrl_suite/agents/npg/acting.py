@@ -1,0 +1,124 @@
+"""The NPG actor: samples from the Gaussian policy with a NumPy forward pass.
+
+A jitted JAX call on the CPU costs tens of microseconds of dispatch per step,
+comparable to a physics step; the same MLP in NumPy costs a few (measured in
+bench/agents.py). This module imports no JAX, so actor processes stay light.
+"""
+
+import dataclasses
+
+import dm_env
+import numpy as np
+
+from tdrl_suite.agents import core
+
+
+def policy_forward(params: dict, observation: np.ndarray):
+    """NumPy twin of ``networks.GaussianPolicy``: (mean, log_std) for observations."""
+    layers = params["params"]
+    x = observation
+    i = 0
+    while f"hidden_{i}" in layers:
+        layer = layers[f"hidden_{i}"]
+        x = np.tanh(x @ layer["kernel"] + layer["bias"])
+        i += 1
+    mean = x @ layers["mean"]["kernel"] + layers["mean"]["bias"]
+    return mean, layers["log_std"]
+
+
+class NPGActor(core.EpisodicActor):
+    """Acts from the parameters its variable client last pulled.
+
+    The policy's observation is the flattened environment observation followed
+    by the conditioner's per-episode features (none without a conditioner).
+    Recorded actions are the Gaussian samples; the environment gets them clipped
+    to its action spec.
+    """
+
+    def __init__(
+        self,
+        variable_client: core.VariableClient,
+        action_spec: dm_env.specs.BoundedArray,
+        adder: core.TrajectoryAdder | None = None,
+        conditioner: core.EpisodeConditioner | None = None,
+        deterministic: bool = False,
+        seed: int = 0,
+    ):
+        self._client = variable_client
+        self._action_spec = action_spec
+        self._adder = adder
+        self._conditioner = conditioner
+        self._deterministic = deterministic
+        self._rng = np.random.default_rng(seed)
+        self._features = np.zeros((0,), np.float32)
+        self._last_observation = None
+        self._last_policy_observation = None
+        self._last_sample = None
+        self.last_extras: dict = {}
+
+    def reseed(self, seed: int):
+        self._rng = np.random.default_rng([int(seed), 1])
+
+    def _policy_observation(self, observation):
+        if observation is self._last_observation:
+            return self._last_policy_observation
+        policy_observation = np.concatenate(
+            [core.flatten_observation(observation), self._features]
+        )
+        self._last_observation = observation
+        self._last_policy_observation = policy_observation
+        return policy_observation
+
+    def observe_first(self, timestep: dm_env.TimeStep):
+        self._last_observation = None
+        if self._conditioner is None:
+            self._features, self.last_extras = np.zeros((0,), np.float32), {}
+        else:
+            features, self.last_extras = self._conditioner(timestep, self._rng)
+            self._features = np.asarray(features, np.float32).ravel()
+            if self._features.shape != (self._conditioner.feature_size,):
+                raise ValueError(
+                    f"conditioner returned {self._features.shape[0]} features, declared "
+                    f"feature_size {self._conditioner.feature_size}"
+                )
+        if self._adder is not None:
+            self._adder.add_first(self._policy_observation(timestep.observation), self.last_extras)
+
+    def select_action(self, observation) -> np.ndarray:
+        mean, log_std = policy_forward(self._client.params["policy"], self._policy_observation(observation))
+        if self._deterministic:
+            sample = mean
+        else:
+            sample = mean + np.exp(log_std) * self._rng.standard_normal(mean.shape, np.float32)
+        self._last_sample = sample
+        spec = self._action_spec
+        return np.clip(sample, spec.minimum, spec.maximum).astype(spec.dtype)
+
+    def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep):
+        del action  # The unclipped sample is what the policy's log-likelihood needs.
+        if self._adder is not None:
+            self._adder.add(
+                self._last_sample,
+                next_timestep.reward,
+                next_timestep.discount,
+                self._policy_observation(next_timestep.observation),
+            )
+
+    def update(self, wait: bool = False):
+        self._client.update(wait)
+
+
+@dataclasses.dataclass(frozen=True)
+class NPGActorFactory:
+    """Picklable recipe for an ``NPGActor`` in a worker (process or Ray actor)."""
+
+    deterministic: bool = False
+
+    def __call__(self, environment, variable_client, adder, conditioner=None) -> NPGActor:
+        return NPGActor(
+            variable_client,
+            environment.action_spec(),
+            adder=adder,
+            conditioner=conditioner,
+            deterministic=self.deterministic,
+        )

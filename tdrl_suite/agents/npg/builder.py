@@ -1,0 +1,117 @@
+"""Turns an ``NPGConfig`` into networks, a learner and worker specs; runs training.
+
+Only this module reads the config; the learner and actor receive explicit arguments.
+"""
+
+import time
+from collections.abc import Callable
+
+from tdrl_suite.agents import backends, core, workers
+from tdrl_suite.agents.npg import acting, learning, networks as networks_lib
+from tdrl_suite.agents.npg.config import NPGConfig
+
+
+class NPGBuilder:
+    def __init__(self, config: NPGConfig):
+        self._config = config
+
+    def make_networks(self, observation_size: int, action_size: int) -> networks_lib.NPGNetworks:
+        c = self._config
+        return networks_lib.make_networks(
+            observation_size,
+            action_size,
+            policy_hidden_sizes=c.policy_hidden_sizes,
+            value_hidden_sizes=c.value_hidden_sizes,
+            init_log_std=c.init_log_std,
+            last_layer_scale=c.last_layer_scale,
+        )
+
+    def make_learner(self, networks: networks_lib.NPGNetworks, seed: int) -> learning.NPGLearner:
+        c = self._config
+        return learning.NPGLearner(
+            networks,
+            seed=seed,
+            horizon=c.max_episode_steps,
+            discount=c.discount,
+            gae_lambda=c.gae_lambda,
+            normalized_step_size=c.normalized_step_size,
+            fvp_damping=c.fvp_damping,
+            cg_iterations=c.cg_iterations,
+            cg_residual_tolerance=c.cg_residual_tolerance,
+            max_kl_factor=c.max_kl_factor,
+            min_log_std=c.min_log_std,
+            value_learning_rate=c.value_learning_rate,
+            value_batch_size=c.value_batch_size,
+            value_epochs=c.value_epochs,
+            observation_clip=c.observation_clip,
+        )
+
+    def make_worker_spec(
+        self,
+        environment_factory: workers.EnvironmentFactory,
+        conditioner_factory: Callable | None = None,
+        seed: int = 0,
+    ) -> workers.WorkerSpec:
+        return workers.WorkerSpec(
+            environment_factory=environment_factory,
+            actor_factory=acting.NPGActorFactory(),
+            conditioner_factory=conditioner_factory,
+            seed=seed,
+        )
+
+
+def policy_sizes(environment, conditioner_factory: Callable | None = None) -> tuple[int, int]:
+    """(observation size, action size) of the policy for this environment."""
+    observation_size = core.flat_observation_size(environment.observation_spec())
+    if conditioner_factory is not None:
+        observation_size += conditioner_factory(environment).feature_size
+    action_spec = environment.action_spec()
+    if len(action_spec.shape) != 1:
+        raise ValueError(f"NPG needs a flat action spec, got shape {action_spec.shape}")
+    return observation_size, action_spec.shape[0]
+
+
+def train(
+    environment_factory: workers.EnvironmentFactory,
+    config: NPGConfig,
+    *,
+    num_iterations: int,
+    seed: int = 0,
+    backend: str = "local",
+    num_workers: int = 1,
+    conditioner_factory: Callable | None = None,
+    ray_address: str | None = None,
+    progress_fn: Callable[[dict], None] | None = None,
+    learner: learning.NPGLearner | None = None,
+):
+    """Runs NPG iterations; returns (learner, list of per-iteration metrics).
+
+    Iteration k's episodes are seeded from (seed, learner version), so a run
+    restored from a checkpoint continues the same sequence. Pass ``learner`` to
+    continue training a restored one.
+    """
+    builder = NPGBuilder(config)
+    if learner is None:
+        sizes = policy_sizes(environment_factory(seed), conditioner_factory)
+        learner = builder.make_learner(builder.make_networks(*sizes), seed)
+    spec = builder.make_worker_spec(environment_factory, conditioner_factory, seed)
+    history = []
+    with backends.make_sampler(
+        backend, spec, num_workers=num_workers, ray_address=ray_address
+    ) as sampler:
+        for _ in range(num_iterations):
+            start = time.perf_counter()
+            seeds = core.episode_seeds(seed, learner.version, config.num_trajectories)
+            trajectories = sampler.collect(learner, seeds)
+            sampled = time.perf_counter()
+            metrics = learner.step(
+                core.Batch.from_trajectories(trajectories, config.max_episode_steps)
+            )
+            metrics.update(
+                sampling_seconds=sampled - start,
+                update_seconds=time.perf_counter() - sampled,
+            )
+            history.append(metrics)
+            if progress_fn is not None:
+                progress_fn(metrics)
+    return learner, history

@@ -1,0 +1,63 @@
+"""NPG configuration; defaults follow mjrl's NPG and hand_dapg's relocate setting."""
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class NPGConfig:
+    """Configuration of the NPG agent. Only the builder reads it.
+
+    Attributes:
+      num_trajectories: episodes per iteration (mjrl: 200).
+      max_episode_steps: horizon that batches are padded to; longer episodes fail.
+      policy_hidden_sizes: hidden layers of the Gaussian policy MLP (three layers in all).
+      value_hidden_sizes: hidden layers of the value MLP.
+      init_log_std: initial state-independent log standard deviation.
+      min_log_std: floor the log standard deviation is clamped to after each update.
+      last_layer_scale: scale of the policy's output-layer initialisation.
+      discount: GAE discount gamma.
+      gae_lambda: GAE lambda.
+      normalized_step_size: delta in theta += sqrt(delta / g'F^-1 g) F^-1 g.
+      fvp_damping: added to the Fisher-vector product (F + damping I) v.
+      cg_iterations: conjugate-gradient iterations.
+      cg_residual_tolerance: CG stops early below this squared residual.
+      max_kl_factor: an update whose KL exceeds max_kl_factor * delta is rejected.
+      value_learning_rate: Adam learning rate of the value fit.
+      value_batch_size: minibatch size of the value fit.
+      value_epochs: passes over the batch in the value fit.
+      observation_clip: value-function inputs are clipped to +-observation_clip.
+    """
+
+    num_trajectories: int = 200
+    max_episode_steps: int = 1000
+    policy_hidden_sizes: tuple[int, ...] = (64, 64)
+    value_hidden_sizes: tuple[int, ...] = (64, 64)
+    init_log_std: float = 0.0
+    min_log_std: float = -3.0
+    last_layer_scale: float = 0.01
+    discount: float = 0.995
+    gae_lambda: float = 0.97
+    normalized_step_size: float = 0.05
+    fvp_damping: float = 1e-4
+    cg_iterations: int = 10
+    cg_residual_tolerance: float = 1e-10
+    max_kl_factor: float = 5.0
+    value_learning_rate: float = 1e-3
+    value_batch_size: int = 64
+    value_epochs: int = 2
+    observation_clip: float = 10.0
+
+    def __post_init__(self):
+        positive = (
+            "num_trajectories", "max_episode_steps", "normalized_step_size",
+            "cg_iterations", "max_kl_factor", "value_learning_rate",
+            "value_batch_size", "value_epochs", "observation_clip",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"NPGConfig.{name} must be positive, got {getattr(self, name)}")
+        for name in ("discount", "gae_lambda"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"NPGConfig.{name} must lie in [0, 1], got {getattr(self, name)}")
+        if self.fvp_damping < 0:
+            raise ValueError(f"NPGConfig.fvp_damping must be >= 0, got {self.fvp_damping}")

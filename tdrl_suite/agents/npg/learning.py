@@ -1,0 +1,428 @@
+"""The NPG learner (mjrl's NPG in JAX): one jitted update per batch.
+
+An update (Rajeswaran et al. 2017; Kakade 2001):
+  1. GAE advantages from the current value function, whitened;
+  2. the vanilla policy gradient g of the importance-weighted surrogate;
+  3. x = F^-1 g by conjugate gradient, with Fisher-vector products of the mean
+     KL computed as J^T M J v (one linearisation, one vjp; no explicit matrix);
+  4. theta += sqrt(delta / g'x) x, so that the quadratic model of the KL is delta / 2;
+  5. rejection of a non-finite step or one whose measured KL exceeds max_kl_factor * delta;
+  6. a value fit by Adam on discounted returns, after the policy step.
+"""
+
+import math
+import os
+import tempfile
+from typing import Callable, NamedTuple
+
+import flax.serialization
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from absl import logging
+from jax.flatten_util import ravel_pytree
+
+from tdrl_suite.agents import core
+from tdrl_suite.agents.npg import networks as networks_lib
+
+# ----------------------------------------------------------------------------
+# Algorithm pieces (pure functions, tested on their own)
+# ----------------------------------------------------------------------------
+
+
+def _reverse_discounted_sum(x, factors):
+    """y_t = x_t + factors_t * y_{t+1} along the last axis, with y_H = 0."""
+
+    def body(carry, inputs):
+        x_t, f_t = inputs
+        y_t = x_t + f_t * carry
+        return y_t, y_t
+
+    _, y = jax.lax.scan(body, jnp.zeros_like(x[..., 0]), (x.T, factors.T), reverse=True)
+    return y.T
+
+
+def generalized_advantages(rewards, values, mask, terminated, discount, gae_lambda):
+    """GAE over padded episodes.
+
+    Args:
+      rewards: (N, H); mask: (N, H), 1 where a step exists.
+      values: (N, H + 1); ``values[i, lengths[i]]`` is the final observation's value,
+        used as the bootstrap unless the episode terminated.
+      terminated: (N,) 1 where the episode ended with discount 0.
+    """
+    next_mask = jnp.concatenate([mask[:, 1:], jnp.zeros_like(mask[:, :1])], axis=1)
+    is_last = mask * (1.0 - next_mask)
+    continues = 1.0 - is_last * terminated[:, None]
+    deltas = (rewards + discount * continues * values[:, 1:] - values[:, :-1]) * mask
+    return _reverse_discounted_sum(deltas, discount * gae_lambda * next_mask)
+
+
+def discounted_returns(rewards, mask, discount):
+    """Discounted rewards-to-go within each padded episode (mjrl's value targets)."""
+    next_mask = jnp.concatenate([mask[:, 1:], jnp.zeros_like(mask[:, :1])], axis=1)
+    return _reverse_discounted_sum(rewards * mask, discount * next_mask)
+
+
+def conjugate_gradient(matvec: Callable, b, iterations: int, residual_tolerance: float):
+    """Solves A x = b for symmetric positive-definite A given as ``matvec``.
+
+    Returns (x, iterations run, squared residual).
+    """
+
+    def cond(state):
+        i, _, _, _, rr = state
+        return (i < iterations) & (rr > residual_tolerance)
+
+    def body(state):
+        i, x, r, p, rr = state
+        ap = matvec(p)
+        step = rr / jnp.vdot(p, ap)
+        x = x + step * p
+        r = r - step * ap
+        rr_new = jnp.vdot(r, r)
+        p = r + (rr_new / rr) * p
+        return i + 1, x, r, p, rr_new
+
+    init = (0, jnp.zeros_like(b), b, b, jnp.vdot(b, b))
+    i, x, _, _, rr = jax.lax.while_loop(cond, body, init)
+    return x, i, rr
+
+
+def make_fisher_vector_product(policy, params, observations, weights, damping: float):
+    """v -> (F + damping I) v for F the Hessian of the weighted mean KL at ``params``.
+
+    For Gaussians with KL(old || new) the Hessian at new = old is J^T M J, with J
+    the Jacobian of (mean, log_std) and M = diag(1 / sigma^2) for the mean and
+    2 for the log standard deviation. Returns (fvp, flat params, unravel).
+    """
+    flat, unravel = ravel_pytree(params)
+
+    def outputs(flat_params):
+        return policy.apply(unravel(flat_params), observations)
+
+    (_, log_std), jvp_fn = jax.linearize(outputs, flat)
+    _, vjp_fn = jax.vjp(outputs, flat)
+    mean_metric = weights[:, None] * jnp.exp(-2.0 * log_std) / jnp.sum(weights)
+
+    def fvp(v):
+        d_mean, d_log_std = jvp_fn(v)
+        (fv,) = vjp_fn((mean_metric * d_mean, 2.0 * d_log_std))
+        return fv + damping * v
+
+    return fvp, flat, unravel
+
+
+def mean_kl(policy, old_params, new_params, observations, weights):
+    """Weighted mean over states of KL(old || new)."""
+    old_mean, old_log_std = policy.apply(old_params, observations)
+    new_mean, new_log_std = policy.apply(new_params, observations)
+    kl = networks_lib.gaussian_kl(old_mean, old_log_std, new_mean, new_log_std)
+    return jnp.sum(weights * kl) / jnp.sum(weights)
+
+
+# ----------------------------------------------------------------------------
+# The jitted update
+# ----------------------------------------------------------------------------
+
+
+class LearnerState(NamedTuple):
+    policy_params: dict
+    value_params: dict
+    value_opt_state: optax.OptState
+    key: jax.Array
+
+
+def make_update(
+    networks: networks_lib.NPGNetworks,
+    value_optimizer: optax.GradientTransformation,
+    *,
+    horizon: int,
+    discount: float,
+    gae_lambda: float,
+    normalized_step_size: float,
+    fvp_damping: float,
+    cg_iterations: int,
+    cg_residual_tolerance: float,
+    max_kl_factor: float,
+    min_log_std: float,
+    value_batch_size: int,
+    value_epochs: int,
+    observation_clip: float,
+):
+    """Builds ``update(state, observations, actions, rewards, mask, terminated)``."""
+    policy, value = networks.policy, networks.value
+
+    def policy_step(policy_params, observations, actions, advantages, weights):
+        total = jnp.sum(weights)
+        old_mean, old_log_std = jax.lax.stop_gradient(policy.apply(policy_params, observations))
+        old_log_prob = networks_lib.gaussian_log_prob(old_mean, old_log_std, actions)
+        fvp, flat, unravel = make_fisher_vector_product(
+            policy, policy_params, observations, weights, fvp_damping
+        )
+
+        def surrogate(flat_params):
+            mean, log_std = policy.apply(unravel(flat_params), observations)
+            ratio = jnp.exp(networks_lib.gaussian_log_prob(mean, log_std, actions) - old_log_prob)
+            return jnp.sum(weights * ratio * advantages) / total
+
+        surrogate_before, gradient = jax.value_and_grad(surrogate)(flat)
+        direction, cg_steps, cg_residual = conjugate_gradient(
+            fvp, gradient, cg_iterations, cg_residual_tolerance
+        )
+        g_dot_x = jnp.vdot(gradient, direction)
+        alpha = jnp.sqrt(normalized_step_size / jnp.maximum(g_dot_x, 1e-20))
+        step = alpha * direction
+        new_params = unravel(flat + step)
+        log_std = new_params["params"]["log_std"]
+        new_params["params"]["log_std"] = jnp.maximum(log_std, min_log_std)
+
+        kl = mean_kl(policy, policy_params, new_params, observations, weights)
+        quadratic_kl = 0.5 * jnp.vdot(step, fvp(step) - fvp_damping * step)
+        finite = jnp.all(jnp.isfinite(ravel_pytree(new_params)[0])) & jnp.isfinite(kl)
+        accepted = finite & (g_dot_x > 0) & (kl <= max_kl_factor * normalized_step_size)
+        new_params = jax.tree.map(
+            lambda new, old: jnp.where(accepted, new, old), new_params, policy_params
+        )
+        metrics = {
+            "policy_accepted": accepted,
+            "kl": kl,
+            "quadratic_kl": quadratic_kl,
+            "surrogate_gain": surrogate(ravel_pytree(new_params)[0]) - surrogate_before,
+            "gradient_norm": jnp.linalg.norm(gradient),
+            "step_norm": jnp.linalg.norm(step),
+            "g_dot_natural_gradient": g_dot_x,
+            "cg_iterations": cg_steps,
+            "cg_residual": cg_residual,
+        }
+        return new_params, metrics
+
+    def value_fit(value_params, opt_state, features, targets, weights, key):
+        size = features.shape[0]
+        num_batches = math.ceil(size / value_batch_size)
+        padding = num_batches * value_batch_size - size
+        features = jnp.pad(features, ((0, padding), (0, 0)))
+        targets = jnp.pad(targets, (0, padding))
+        weights = jnp.pad(weights, (0, padding))
+
+        def loss_fn(params, x, y, w):
+            error = value.apply(params, x) - y
+            return jnp.sum(w * error**2) / jnp.maximum(jnp.sum(w), 1.0)
+
+        def minibatch(carry, indices):
+            params, opt = carry
+            w = weights[indices]
+            grads = jax.grad(loss_fn)(params, features[indices], targets[indices], w)
+            updates, new_opt = value_optimizer.update(grads, opt, params)
+            new_params = optax.apply_updates(params, updates)
+            # All-padding minibatches would still move Adam's moments: skip them.
+            keep = jnp.sum(w) > 0
+            carry = jax.tree.map(
+                lambda new, old: jnp.where(keep, new, old), (new_params, new_opt), (params, opt)
+            )
+            return carry, None
+
+        def epoch(carry, epoch_key):
+            # Shuffle real samples to the front so padding fills whole trailing batches.
+            priority = jnp.where(weights > 0, jax.random.uniform(epoch_key, weights.shape), 2.0)
+            order = jnp.argsort(priority).reshape(num_batches, value_batch_size)
+            carry, _ = jax.lax.scan(minibatch, carry, order)
+            return carry, None
+
+        loss_before = loss_fn(value_params, features, targets, weights)
+        (new_params, new_opt), _ = jax.lax.scan(
+            epoch, (value_params, opt_state), jax.random.split(key, value_epochs)
+        )
+        loss_after = loss_fn(new_params, features, targets, weights)
+        accepted = jnp.isfinite(loss_after)
+        new_params, new_opt = jax.tree.map(
+            lambda new, old: jnp.where(accepted, new, old),
+            (new_params, new_opt),
+            (value_params, opt_state),
+        )
+        metrics = {
+            "value_accepted": accepted,
+            "value_loss_before": loss_before,
+            "value_loss_after": loss_after,
+        }
+        return new_params, new_opt, metrics
+
+    def update(state: LearnerState, observations, actions, rewards, mask, terminated):
+        key, value_key = jax.random.split(state.key)
+        features = networks_lib.value_features(observations, horizon, observation_clip)
+        values = value.apply(state.value_params, features)
+        advantages = generalized_advantages(
+            rewards, values, mask, terminated, discount, gae_lambda
+        )
+        total = jnp.sum(mask)
+        adv_mean = jnp.sum(mask * advantages) / total
+        adv_std = jnp.sqrt(jnp.sum(mask * (advantages - adv_mean) ** 2) / total)
+        advantages = mask * (advantages - adv_mean) / (adv_std + 1e-6)
+
+        num_obs = observations.shape[-1]
+        flat_weights = mask.reshape(-1)
+        policy_params, policy_metrics = policy_step(
+            state.policy_params,
+            observations[:, :-1].reshape(-1, num_obs),
+            actions.reshape(-1, actions.shape[-1]),
+            advantages.reshape(-1),
+            flat_weights,
+        )
+        targets = discounted_returns(rewards, mask, discount)
+        value_params, value_opt_state, value_metrics = value_fit(
+            state.value_params,
+            state.value_opt_state,
+            features[:, :-1].reshape(-1, features.shape[-1]),
+            targets.reshape(-1),
+            flat_weights,
+            value_key,
+        )
+        new_state = LearnerState(policy_params, value_params, value_opt_state, key)
+        log_std = policy_params["params"]["log_std"]
+        metrics = {**policy_metrics, **value_metrics, "log_std_mean": jnp.mean(log_std)}
+        return new_state, metrics
+
+    return update
+
+
+# ----------------------------------------------------------------------------
+# The learner
+# ----------------------------------------------------------------------------
+
+
+class NPGLearner(core.Learner):
+    """Holds the NPG state, checks batches are on-policy and serves parameters."""
+
+    VARIABLE_NAMES = ("policy", "value", "version")
+
+    def __init__(
+        self,
+        networks: networks_lib.NPGNetworks,
+        *,
+        seed: int,
+        horizon: int,
+        discount: float,
+        gae_lambda: float,
+        normalized_step_size: float,
+        fvp_damping: float,
+        cg_iterations: int,
+        cg_residual_tolerance: float,
+        max_kl_factor: float,
+        min_log_std: float,
+        value_learning_rate: float,
+        value_batch_size: int,
+        value_epochs: int,
+        observation_clip: float,
+    ):
+        self._networks = networks
+        self._horizon = horizon
+        self._normalized_step_size = normalized_step_size
+        optimizer = optax.adam(value_learning_rate)
+        init_key, state_key = jax.random.split(jax.random.PRNGKey(seed))
+        policy_params, value_params = networks_lib.init_params(networks, init_key)
+        self._state = LearnerState(
+            policy_params, value_params, optimizer.init(value_params), state_key
+        )
+        self._version = 0
+        self._update = jax.jit(
+            make_update(
+                networks,
+                optimizer,
+                horizon=horizon,
+                discount=discount,
+                gae_lambda=gae_lambda,
+                normalized_step_size=normalized_step_size,
+                fvp_damping=fvp_damping,
+                cg_iterations=cg_iterations,
+                cg_residual_tolerance=cg_residual_tolerance,
+                max_kl_factor=max_kl_factor,
+                min_log_std=min_log_std,
+                value_batch_size=value_batch_size,
+                value_epochs=value_epochs,
+                observation_clip=observation_clip,
+            )
+        )
+
+    @property
+    def version(self) -> int:
+        return self._version
+
+    @property
+    def state(self) -> LearnerState:
+        return self._state
+
+    def step(self, batch: core.Batch) -> dict:
+        if batch.version != self._version:
+            raise ValueError(
+                f"off-policy batch: trajectories from version {batch.version}, "
+                f"learner is at version {self._version}"
+            )
+        expected = (self._horizon + 1, self._networks.observation_size)
+        if batch.observations.shape[1:] != expected:
+            raise ValueError(
+                f"batch observations have shape {batch.observations.shape}, expected "
+                f"(N, {expected[0]}, {expected[1]}) for horizon {self._horizon}"
+            )
+        self._state, metrics = self._update(
+            self._state,
+            batch.observations,
+            batch.actions,
+            batch.rewards,
+            batch.mask,
+            batch.terminated,
+        )
+        metrics = {name: np.asarray(value).item() for name, value in metrics.items()}
+        if not metrics["policy_accepted"]:
+            logging.warning(
+                "NPG update %d rejected, policy unchanged: kl=%.4g (limit %.4g), g'F^-1g=%.4g",
+                self._version,
+                metrics["kl"],
+                self._normalized_step_size,
+                metrics["g_dot_natural_gradient"],
+            )
+        if not metrics["value_accepted"]:
+            logging.warning("value fit %d gave a non-finite loss; value unchanged", self._version)
+        returns = (batch.rewards * batch.mask).sum(axis=1)
+        metrics.update(
+            version=self._version,
+            episode_return_mean=float(returns.mean()),
+            episode_length_mean=float(batch.lengths.mean()),
+            num_steps=int(batch.mask.sum()),
+        )
+        self._version += 1
+        return metrics
+
+    def get_variables(self, names):
+        variables = {
+            "policy": self._state.policy_params,
+            "value": self._state.value_params,
+            "version": self._version,
+        }
+        unknown = [name for name in names if name not in variables]
+        if unknown:
+            raise ValueError(f"unknown variables {unknown}; valid names are {self.VARIABLE_NAMES}")
+        return [variables[name] for name in names]
+
+    def save(self, path: str):
+        payload = flax.serialization.to_bytes({"state": self._state, "version": self._version})
+        directory = os.path.dirname(os.path.abspath(path))
+        os.makedirs(directory, exist_ok=True)
+        fd, temporary = tempfile.mkstemp(dir=directory, prefix=".npg-", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(payload)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(temporary, path)
+        except BaseException:
+            os.unlink(temporary)
+            raise
+
+    def restore(self, path: str):
+        with open(path, "rb") as f:
+            payload = f.read()
+        target = {"state": self._state, "version": self._version}
+        restored = flax.serialization.from_bytes(target, payload)
+        self._state = jax.tree.map(jnp.asarray, restored["state"])
+        self._version = int(restored["version"])

@@ -1,0 +1,129 @@
+"""NPG networks: mjrl's Gaussian MLP policy and MLP value function, in Flax."""
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+
+def _scaled(initializer, scale: float):
+    def init(key, shape, dtype=jnp.float32):
+        return initializer(key, shape, dtype) * scale
+
+    return init
+
+
+class GaussianPolicy(nn.Module):
+    """tanh MLP mean with a state-independent log standard deviation.
+
+    Layers are named ``hidden_i`` and ``mean`` so that the actor's NumPy forward
+    pass can read the same parameters.
+    """
+
+    hidden_sizes: Sequence[int]
+    action_size: int
+    init_log_std: float = 0.0
+    last_layer_scale: float = 0.01
+
+    @nn.compact
+    def __call__(self, observations):
+        x = observations
+        for i, size in enumerate(self.hidden_sizes):
+            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}")(x))
+        # mjrl scales the last layer by 1e-2 so the initial policy is near zero-mean.
+        mean = nn.Dense(
+            self.action_size,
+            name="mean",
+            kernel_init=_scaled(nn.initializers.lecun_normal(), self.last_layer_scale),
+        )(x)
+        log_std = self.param(
+            "log_std", nn.initializers.constant(self.init_log_std), (self.action_size,)
+        )
+        return mean, log_std
+
+
+class ValueNetwork(nn.Module):
+    """tanh MLP from value features (observation and time) to a scalar value."""
+
+    hidden_sizes: Sequence[int]
+
+    @nn.compact
+    def __call__(self, features):
+        x = features
+        for i, size in enumerate(self.hidden_sizes):
+            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}")(x))
+        return nn.Dense(1, name="value")(x)[..., 0]
+
+
+class NPGNetworks(NamedTuple):
+    policy: GaussianPolicy
+    value: ValueNetwork
+    observation_size: int
+    action_size: int
+
+
+def make_networks(
+    observation_size: int,
+    action_size: int,
+    policy_hidden_sizes: Sequence[int] = (64, 64),
+    value_hidden_sizes: Sequence[int] = (64, 64),
+    init_log_std: float = 0.0,
+    last_layer_scale: float = 0.01,
+) -> NPGNetworks:
+    if observation_size <= 0 or action_size <= 0:
+        raise ValueError(
+            f"observation_size and action_size must be positive, got "
+            f"{observation_size} and {action_size}"
+        )
+    return NPGNetworks(
+        policy=GaussianPolicy(
+            tuple(policy_hidden_sizes), action_size, init_log_std, last_layer_scale
+        ),
+        value=ValueNetwork(tuple(value_hidden_sizes)),
+        observation_size=observation_size,
+        action_size=action_size,
+    )
+
+
+def value_features(observations, horizon: int, clip: float):
+    """mjrl's value inputs: clipped observations plus t, t^2, t^3 (t = step / horizon).
+
+    ``observations`` is (..., T, D) with the time axis second to last.
+    """
+    steps = observations.shape[-2]
+    t = jnp.arange(steps, dtype=observations.dtype) / horizon
+    t = jnp.broadcast_to(t[:, None], observations.shape[:-1] + (1,))
+    return jnp.concatenate(
+        [jnp.clip(observations, -clip, clip), t, t**2, t**3], axis=-1
+    )
+
+
+def value_feature_size(observation_size: int) -> int:
+    return observation_size + 3
+
+
+def gaussian_log_prob(mean, log_std, actions):
+    """Log density of diagonal Gaussians, summed over the action axis."""
+    z = (actions - mean) * jnp.exp(-log_std)
+    return jnp.sum(-0.5 * z**2 - log_std - 0.5 * jnp.log(2 * jnp.pi), axis=-1)
+
+
+def gaussian_kl(mean_p, log_std_p, mean_q, log_std_q):
+    """KL(p || q) of diagonal Gaussians, summed over the action axis."""
+    var_p, var_q = jnp.exp(2 * log_std_p), jnp.exp(2 * log_std_q)
+    return jnp.sum(
+        log_std_q - log_std_p + (var_p + (mean_p - mean_q) ** 2) / (2 * var_q) - 0.5,
+        axis=-1,
+    )
+
+
+def init_params(networks: NPGNetworks, key: jax.Array):
+    """(policy params, value params) for the networks."""
+    policy_key, value_key = jax.random.split(key)
+    policy = networks.policy.init(policy_key, jnp.zeros((1, networks.observation_size)))
+    value = networks.value.init(
+        value_key, jnp.zeros((1, value_feature_size(networks.observation_size)))
+    )
+    return policy, value

@@ -1,0 +1,77 @@
+"""An episode worker: the environment, actor and adder one backend process holds.
+
+Every backend runs ``EpisodeWorker.run_episode(seed)`` and nothing else, so a
+given episode seed yields the same trajectory whichever backend or process runs it.
+"""
+
+import dataclasses
+from typing import Callable
+
+import dm_env
+
+from tdrl_suite.agents import core
+
+EnvironmentFactory = Callable[[int], dm_env.Environment]
+
+
+@dataclasses.dataclass(frozen=True)
+class SuiteEnvironmentFactory:
+    """Picklable ``seed -> environment`` for a dm_control suite task."""
+
+    domain: str
+    task: str
+    time_limit: float | None = None
+
+    def __call__(self, seed: int) -> dm_env.Environment:
+        from dm_control import suite  # Imported where used: workers may not need it.
+
+        task_kwargs = {"random": int(seed)}
+        if self.time_limit is not None:
+            task_kwargs["time_limit"] = self.time_limit
+        return suite.load(self.domain, self.task, task_kwargs=task_kwargs)
+
+
+@dataclasses.dataclass(frozen=True)
+class WorkerSpec:
+    """What a worker needs to build its parts; every field must pickle (spawn, Ray).
+
+    Attributes:
+      environment_factory: seed -> dm_env.Environment.
+      actor_factory: (environment, variable_client, adder, conditioner) -> EpisodicActor.
+      conditioner_factory: environment -> EpisodeConditioner, or None.
+      seed: seed of the worker's first environment.
+    """
+
+    environment_factory: EnvironmentFactory
+    actor_factory: Callable
+    conditioner_factory: Callable | None = None
+    seed: int = 0
+
+
+class EpisodeWorker:
+    """Runs seeded episodes with parameters pulled from a variable source."""
+
+    def __init__(self, spec: WorkerSpec, source: core.VariableSource):
+        self._spec = spec
+        self._client = core.VariableClient(source)
+        self._adder = core.TrajectoryAdder()
+        self._build(spec.seed)
+
+    def _build(self, seed: int):
+        self.environment = self._spec.environment_factory(seed)
+        conditioner = None
+        if self._spec.conditioner_factory is not None:
+            conditioner = self._spec.conditioner_factory(self.environment)
+        self.actor = self._spec.actor_factory(
+            self.environment, self._client, self._adder, conditioner
+        )
+        self._loop = core.EnvironmentLoop(self.environment, self.actor)
+
+    def run_episode(self, episode_seed: int) -> core.Trajectory:
+        """One episode from the latest parameters, tagged with their version."""
+        if not core.reseed_environment(self.environment, episode_seed):
+            self._build(episode_seed)  # Unknown random state: rebuild from the seed.
+        self.actor.reseed(episode_seed)
+        self.actor.update(wait=True)
+        self._loop.run_episode()
+        return self._adder.pop(self._client.version, episode_seed)
