@@ -28,6 +28,7 @@ class PropSpec:
       geoms: primitives as dicts of MJCF geom attributes (type, size, pos, euler).
       rest_height: z of the prop's frame when it rests on the table.
       long_axis: unit vector of the long axis in the prop frame, or None (round).
+      rest_quaternion: orientation (w, x, y, z) in which it rests, before the yaw.
     """
 
     name: str
@@ -36,6 +37,7 @@ class PropSpec:
     geoms: tuple
     rest_height: float
     long_axis: tuple | None = None
+    rest_quaternion: tuple = (1.0, 0.0, 0.0, 0.0)
 
 
 def _banana_geoms():
@@ -63,7 +65,10 @@ PROP_SPECS = {
                  (dict(type="sphere", size=(0.03,), pos=(0.025, 0, 0)),
                   dict(type="cylinder", size=(0.016, 0.012), pos=(-0.012, 0, 0), euler=(0, 1.5708, 0)),
                   dict(type="cylinder", size=(0.013, 0.0125), pos=(-0.0365, 0, 0), euler=(0, 1.5708, 0))),
-                 rest_height=0.03, long_axis=(1, 0, 0)),
+                 # It rests tilted 13.4 deg (bulb up) on the glass and the base's rim:
+                 # measured by letting it settle in simulation.
+                 rest_height=0.0239, long_axis=(1, 0, 0),
+                 rest_quaternion=(0.99321, 0.0, -0.11635, 0.0)),
         PropSpec("camera", 0.2, (0.15, 0.15, 0.18, 1),
                  # 11 x 7 x 6 cm body with a lens on its front (+y) face.
                  (dict(type="box", size=(0.055, 0.035, 0.03)),

@@ -5,6 +5,7 @@ Episode layout as DAPG's relocate: control every 0.01 s (5 physics steps of
 the table with a random yaw; target x, y ~ U(-0.2, 0.2), z ~ U(0.15, 0.35).
 """
 
+import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
@@ -44,11 +45,13 @@ class Relocate(composer.Task):
         self._pose_config = pose_reward_config
         self._switch_step = pose_reward_config.resolved_switch_step(self._horizon)
         arena.attach(hand)
-        arena.add_free_entity(prop)
+        arena.add_free_entity(prop).freejoint.name = "free_joint"
         self.set_timesteps(control_timestep=CONTROL_TIMESTEP, physics_timestep=PHYSICS_TIMESTEP)
 
         self._action_spec = specs.BoundedArray(
-            shape=(len(joints.ACTUATED_JOINTS),), dtype=np.float64, minimum=-1.0, maximum=1.0,
+            shape=(len(joints.ACTUATED_JOINTS),), dtype=np.float64,
+            minimum=np.full(len(joints.ACTUATED_JOINTS), -1.0),
+            maximum=np.full(len(joints.ACTUATED_JOINTS), 1.0),
             name="\t".join(joints.ACTUATED_JOINTS))
 
         self._target_pose = None
@@ -166,8 +169,11 @@ class Relocate(composer.Task):
         physics.data.qvel[self._hand_dofs] = 0.0
         xy = [random_state.uniform(*OBJECT_X_RANGE), random_state.uniform(*OBJECT_Y_RANGE)]
         yaw = random_state.uniform(-np.pi, np.pi)
+        quaternion = np.empty(4)
+        mujoco.mju_mulQuat(quaternion, np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]),
+                           np.array(self._prop.spec.rest_quaternion))
         self._prop.set_pose(physics, position=[*xy, self._prop.spec.rest_height],
-                            quaternion=[np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
+                            quaternion=quaternion)
         self._prop.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
         target = [random_state.uniform(*TARGET_X_RANGE), random_state.uniform(*TARGET_Y_RANGE),
                   random_state.uniform(*TARGET_Z_RANGE)]
@@ -191,6 +197,10 @@ class Relocate(composer.Task):
     def action_to_control(self, action):
         """Maps actions in [-1, 1] to each actuator's ctrl range (DAPG's mapping)."""
         return self._ctrl_mid + action * self._ctrl_half_range
+
+    def control_to_action(self, control):
+        """Inverse of `action_to_control` (raw ctrl values to actions in [-1, 1])."""
+        return (np.asarray(control) - self._ctrl_mid) / self._ctrl_half_range
 
     def action_spec(self, physics):
         del physics
