@@ -90,6 +90,23 @@ def _key_mask(mask: Optional[jax.Array], num_queries: int) -> Optional[jax.Array
     return jnp.broadcast_to(mask[:, None, None, :], (batch, 1, num_queries, num_keys))
 
 
+def token_attention(query, key, value, mask=None, **unused):
+    """Scaled dot-product attention as broadcast products, for ``MultiHeadDotProductAttention``.
+
+    The same function as ``nn.dot_product_attention`` (a test checks it) without its
+    batched matmuls: with 4-wide heads and ≤ 5 tokens, XLA:CPU runs those as thousands of
+    tiny dots, and a training step took 3.5× as long (41 vs 12 ms, 2 cores, batch 256).
+    Dropout is not used, so its arguments are ignored.
+    """
+    del unused
+    scores = (query[..., :, None, :, :] * key[..., None, :, :, :]).sum(-1)
+    scores = jnp.moveaxis(scores / np.sqrt(query.shape[-1]), -1, -3)  # (B, h, T_q, T_k)
+    if mask is not None:
+        scores = jnp.where(mask, scores, jnp.finfo(scores.dtype).min)
+    weights = jnp.moveaxis(jax.nn.softmax(scores, axis=-1), -3, -1)  # (B, T_q, T_k, h)
+    return (weights[..., None] * value[..., None, :, :, :]).sum(-3)
+
+
 class AttentionBlock(nn.Module):
     """Attention, concatenating residual, layer norm, two feed-forward layers (Figure 2).
 
@@ -106,6 +123,7 @@ class AttentionBlock(nn.Module):
             num_heads=self.config.num_heads,
             qkv_features=self.config.d_model,
             out_features=self.config.d_model,
+            attention_fn=token_attention,
         )(tokens, context, mask=_key_mask(context_mask, tokens.shape[-2]))
         hidden = nn.LayerNorm()(jnp.concatenate([attended, tokens], axis=-1))
         hidden = nn.relu(nn.Dense(self.config.ff_dim)(hidden))

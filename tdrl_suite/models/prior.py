@@ -109,7 +109,7 @@ class PosePrior:
     def __init__(self, config: PoseTransformerConfig, variables, metadata: Optional[dict] = None):
         self.config = config
         self.metadata = dict(metadata or {})
-        self._variables = variables
+        self.variables = variables
         self._predict = jax.jit(PoseTransformer(config).apply)
 
     @classmethod
@@ -134,5 +134,5 @@ class PosePrior:
                 f"(B, {n}, {NUM_FINGER_JOINTS}); got {shapes}")
         if not (np.isfinite(affordances).all() and np.isfinite(reference_poses).all()):
             raise ValueError("affordances and reference poses must be finite")
-        poses = np.asarray(self._predict(self._variables, affordances, reference_poses))
+        poses = np.asarray(self._predict(self.variables, affordances, reference_poses))
         return poses[0] if unbatched else poses

@@ -11,6 +11,7 @@ returned by ``pose_dataset.load_tuples``; the caller passes them in, so any sour
 """
 
 import dataclasses
+import importlib
 import time
 from typing import Callable, NamedTuple, Optional
 
@@ -62,6 +63,14 @@ class TrainResult(NamedTuple):
     val_range_error: np.ndarray
     seconds: float
     history: list
+
+
+def load_tuple_source(spec: str) -> Callable[[str], Tuples]:
+    """``'package.module:function'`` → that function (split name → tuples)."""
+    module_name, _, function_name = spec.partition(":")
+    if not module_name or not function_name:
+        raise ValueError(f"tuple source {spec!r} must look like 'package.module:function'")
+    return getattr(importlib.import_module(module_name), function_name)
 
 
 def check_tuples(tuples: Tuples) -> Tuples:

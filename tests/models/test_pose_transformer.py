@@ -1,0 +1,101 @@
+"""The pose transformer's structure, shapes, limits, masks and permutation behaviour."""
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tdrl_suite.models.pose_transformer import (
+    AttentionBlock, PoseTransformer, PoseTransformerConfig, token_attention)
+from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES
+
+CONFIG = PoseTransformerConfig(num_heads=4, ff_dim=32)
+
+
+def _inputs(seed, batch=3):
+    rng = np.random.default_rng(seed)
+    affordances = rng.normal(size=(batch, 5, 6)).astype(np.float32)
+    low, high = FINGER_JOINT_RANGES[:, 0], FINGER_JOINT_RANGES[:, 1]
+    poses = rng.uniform(low, high, (batch, 4, 22)).astype(np.float32)
+    return affordances, poses
+
+
+@pytest.fixture(scope="module")
+def model_and_variables():
+    model = PoseTransformer(CONFIG)
+    variables = jax.jit(model.init)(jax.random.PRNGKey(0), *_inputs(0, batch=1))
+    # Random, non-trivial stats so the input scaling is exercised.
+    variables = dict(variables, stats={"affordance_mean": jnp.full(6, 0.3),
+                                       "affordance_std": jnp.full(6, 2.0)})
+    return jax.jit(model.apply), variables
+
+
+def test_shapes_heads_and_concatenating_residuals(model_and_variables):
+    apply, variables = model_and_variables
+    assert apply(variables, *_inputs(1, batch=7)).shape == (7, 22)
+    params = variables["params"]
+    d_model = CONFIG.d_model
+    for block, token_dim in (("affordance_encoder", 6 + 1), ("pose_encoder", 22), ("decoder", d_model)):
+        attention = params[block]["MultiHeadDotProductAttention_0"]
+        # d_k = d_v = d_model / h = 4 per head.
+        assert attention["query"]["kernel"].shape == (token_dim, CONFIG.num_heads, 4)
+        assert attention["value"]["kernel"].shape[-2:] == (CONFIG.num_heads, 4)
+        # The residual concatenates the block's input tokens to the attention output.
+        assert params[block]["LayerNorm_0"]["scale"].shape == (d_model + token_dim,)
+        assert params[block]["Dense_0"]["kernel"].shape == (d_model + token_dim, CONFIG.ff_dim)
+    assert params["decoder"]["MultiHeadDotProductAttention_0"]["key"]["kernel"].shape[0] == d_model
+
+
+def test_output_strictly_within_joint_limits(model_and_variables):
+    apply, variables = model_and_variables
+    affordances, poses = _inputs(2, batch=64)
+    pose = np.asarray(apply(variables, affordances * 1e3, poses))
+    assert np.all(pose > FINGER_JOINT_RANGES[:, 0]) and np.all(pose < FINGER_JOINT_RANGES[:, 1])
+
+
+def test_token_attention_equals_flax_dot_product_attention():
+    keys = jax.random.split(jax.random.PRNGKey(3), 3)
+    query, key, value = (jax.random.normal(k, (2, t, 3, 4)) for k, t in zip(keys, (4, 5, 5)))
+    mask = jnp.ones((2, 1, 4, 5), bool).at[:, :, :, 2].set(False)
+    np.testing.assert_allclose(jax.jit(token_attention)(query, key, value, mask=mask),
+                               jax.jit(nn.dot_product_attention)(query, key, value, mask=mask),
+                               atol=1e-5)
+
+
+def test_encoder_block_is_permutation_equivariant():
+    block = AttentionBlock(CONFIG)
+    tokens = jax.random.normal(jax.random.PRNGKey(4), (2, 5, 6))
+    variables = jax.jit(block.init)(jax.random.PRNGKey(5), tokens)
+    apply = jax.jit(block.apply)
+    permutation = np.array([3, 0, 4, 1, 2])
+    np.testing.assert_allclose(apply(variables, tokens[:, permutation]),
+                               apply(variables, tokens)[:, permutation], atol=1e-5)
+
+
+def test_invariances_and_dependence_on_the_first_affordance(model_and_variables):
+    apply, variables = model_and_variables
+    affordances, poses = _inputs(6)
+    pose = apply(variables, affordances, poses)
+    # Invariant to the order of the reference poses and of affordances 2..5.
+    np.testing.assert_allclose(apply(variables, affordances, poses[:, [2, 0, 3, 1]]), pose, atol=1e-5)
+    np.testing.assert_allclose(apply(variables, affordances[:, [0, 3, 1, 4, 2]], poses), pose,
+                               atol=1e-5)
+    # The first affordance is the target: swapping it with another changes the pose.
+    swapped = apply(variables, affordances[:, [1, 0, 2, 3, 4]], poses)
+    assert np.abs(np.asarray(swapped - pose)).max() > 1e-3
+
+
+def test_masked_tokens_do_not_affect_the_pose(model_and_variables):
+    apply, variables = model_and_variables
+    affordances, poses = _inputs(7)
+    affordance_mask = np.array([[1, 1, 0, 1, 0]] * 3, bool)
+    pose_mask = np.array([[1, 0, 1, 1]] * 3, bool)
+    pose = apply(variables, affordances, poses, affordance_mask, pose_mask)
+    other_affordances, other_poses = _inputs(8)
+    affordances[:, [2, 4]] = other_affordances[:, [2, 4]]
+    poses[:, 1] = other_poses[:, 1]
+    np.testing.assert_allclose(apply(variables, affordances, poses, affordance_mask, pose_mask),
+                               pose, atol=1e-5)
+    # Masks are not a no-op: unmasked, the changed tokens change the pose.
+    assert np.abs(np.asarray(apply(variables, affordances, poses) - pose)).max() > 1e-3
