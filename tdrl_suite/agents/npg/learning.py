@@ -10,6 +10,7 @@ An update (Rajeswaran et al. 2017; Kakade 2001):
   6. a value fit by Adam on discounted returns, after the policy step.
 """
 
+import functools
 import math
 import os
 import tempfile
@@ -286,6 +287,23 @@ def make_update(
     return update
 
 
+@functools.lru_cache(maxsize=None)
+def _jitted_functions(networks, value_learning_rate, **hyperparameters):
+    """(init, update), jitted once per distinct network and hyperparameters.
+
+    Compiling the update takes seconds on a CPU; learners built alike share it.
+    """
+    optimizer = optax.adam(value_learning_rate)
+
+    def init(key):
+        init_key, state_key = jax.random.split(key)
+        policy_params, value_params = networks_lib.init_params(networks, init_key)
+        return LearnerState(policy_params, value_params, optimizer.init(value_params), state_key)
+
+    update = make_update(networks, optimizer, **hyperparameters)
+    return jax.jit(init), jax.jit(update)
+
+
 # ----------------------------------------------------------------------------
 # The learner
 # ----------------------------------------------------------------------------
@@ -318,31 +336,24 @@ class NPGLearner(core.Learner):
         self._networks = networks
         self._horizon = horizon
         self._normalized_step_size = normalized_step_size
-        optimizer = optax.adam(value_learning_rate)
-        init_key, state_key = jax.random.split(jax.random.PRNGKey(seed))
-        policy_params, value_params = networks_lib.init_params(networks, init_key)
-        self._state = LearnerState(
-            policy_params, value_params, optimizer.init(value_params), state_key
+        init, self._update = _jitted_functions(
+            networks,
+            value_learning_rate,
+            horizon=horizon,
+            discount=discount,
+            gae_lambda=gae_lambda,
+            normalized_step_size=normalized_step_size,
+            fvp_damping=fvp_damping,
+            cg_iterations=cg_iterations,
+            cg_residual_tolerance=cg_residual_tolerance,
+            max_kl_factor=max_kl_factor,
+            min_log_std=min_log_std,
+            value_batch_size=value_batch_size,
+            value_epochs=value_epochs,
+            observation_clip=observation_clip,
         )
+        self._state = init(jax.random.PRNGKey(seed))
         self._version = 0
-        self._update = jax.jit(
-            make_update(
-                networks,
-                optimizer,
-                horizon=horizon,
-                discount=discount,
-                gae_lambda=gae_lambda,
-                normalized_step_size=normalized_step_size,
-                fvp_damping=fvp_damping,
-                cg_iterations=cg_iterations,
-                cg_residual_tolerance=cg_residual_tolerance,
-                max_kl_factor=max_kl_factor,
-                min_log_std=min_log_std,
-                value_batch_size=value_batch_size,
-                value_epochs=value_epochs,
-                observation_clip=observation_clip,
-            )
-        )
 
     @property
     def version(self) -> int:

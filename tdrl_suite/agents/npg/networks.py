@@ -1,5 +1,6 @@
 """NPG networks: mjrl's Gaussian MLP policy and MLP value function, in Flax."""
 
+import functools
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -119,8 +120,9 @@ def gaussian_kl(mean_p, log_std_p, mean_q, log_std_q):
     )
 
 
+@functools.partial(jax.jit, static_argnums=0)
 def init_params(networks: NPGNetworks, key: jax.Array):
-    """(policy params, value params) for the networks."""
+    """(policy params, value params) for the networks (jitted: op-by-op init is slow)."""
     policy_key, value_key = jax.random.split(key)
     policy = networks.policy.init(policy_key, jnp.zeros((1, networks.observation_size)))
     value = networks.value.init(
