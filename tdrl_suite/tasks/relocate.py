@@ -69,17 +69,19 @@ class Relocate(composer.Task):
         if unknown:
             raise ValueError(f"unknown cameras {unknown}; valid cameras: {', '.join(camera_names)}")
         height, width = camera_size
-        data = lambda physics: physics.data  # noqa: E731
+        # These run every control step: they index the MuJoCo arrays that
+        # `after_compile` caches (dm_control's attribute wrappers cost ~2 us a read).
+        site = lambda name: self._site_xpos[getattr(self, name)]  # noqa: E731
         observables = {
-            "hand_joint_positions": lambda p: data(p).qpos[self._hand_qpos].copy(),
-            "hand_joint_velocities": lambda p: data(p).qvel[self._hand_dofs].copy(),
-            "palm_position": self.palm_position,
-            "object_position": self.object_position,
-            "object_orientation": lambda p: data(p).xquat[self._object_body].copy(),
-            "target_position": self.target_position,
-            "palm_to_object": lambda p: self.object_position(p) - self.palm_position(p),
-            "palm_to_target": lambda p: self.target_position(p) - self.palm_position(p),
-            "object_to_target": lambda p: self.target_position(p) - self.object_position(p),
+            "hand_joint_positions": lambda _: self._qpos[self._hand_qpos],
+            "hand_joint_velocities": lambda _: self._qvel[self._hand_dofs],
+            "palm_position": lambda _: site("_palm_site").copy(),
+            "object_position": lambda _: site("_object_site").copy(),
+            "object_orientation": lambda _: self._xquat[self._object_body].copy(),
+            "target_position": lambda _: site("_target_site").copy(),
+            "palm_to_object": lambda _: site("_object_site") - site("_palm_site"),
+            "palm_to_target": lambda _: site("_target_site") - site("_palm_site"),
+            "object_to_target": lambda _: site("_target_site") - site("_object_site"),
         }
         observables = {name: observable.Generic(fn) for name, fn in observables.items()}
         for observable_ in observables.values():
@@ -98,8 +100,14 @@ class Relocate(composer.Task):
         return self._task_observables
 
     def after_compile(self, physics, random_state):
-        """Caches model indices so observables and rewards index arrays directly."""
+        """Caches model indices and data arrays for observables and rewards.
+
+        Called again after any recompilation, so the cached views never outlive
+        the physics they belong to.
+        """
         del random_state
+        self._qpos, self._qvel, self._ctrl = physics.data.qpos, physics.data.qvel, physics.data.ctrl
+        self._site_xpos, self._xquat = physics.data.site_xpos, physics.data.xquat
         bound = physics.bind(self._hand.joints)
         self._hand_qpos, self._hand_dofs = bound.qposadr.copy(), bound.dofadr.copy()
         self._finger_qpos = physics.bind(self._hand.finger_joints).qposadr.copy()
@@ -212,9 +220,10 @@ class Relocate(composer.Task):
         if action.shape != self._action_spec.shape:
             raise ValueError(f"action must have shape {self._action_spec.shape} "
                              f"(one value per actuator), got {action.shape}")
-        if not np.all(np.isfinite(action)):
+        if not np.isfinite(action).all():
             raise ValueError(f"action has non-finite values at indices {np.flatnonzero(~np.isfinite(action))}")
-        physics.set_control(self.action_to_control(np.clip(action, -1.0, 1.0)))
+        del physics  # Writes the cached ctrl array of the compiled physics.
+        self._ctrl[:] = self.action_to_control(np.clip(action, -1.0, 1.0))
 
     def after_step(self, physics, random_state):
         del random_state
@@ -224,8 +233,10 @@ class Relocate(composer.Task):
 
     def goal_achieved(self, physics) -> bool:
         """Per-step success: the object's centre of mass within 10 cm of the target."""
-        return bool(np.linalg.norm(self.object_position(physics) - self.target_position(physics))
-                    < GOAL_RADIUS)
+        del physics  # Reads the cached arrays of the compiled physics.
+        distance = np.linalg.norm(self._site_xpos[self._object_site]
+                                  - self._site_xpos[self._target_site])
+        return bool(distance < GOAL_RADIUS)
 
     def episode_success(self) -> bool:
         """Whether the episode so far counts as a success (DAPG's criterion)."""
@@ -244,8 +255,9 @@ class Relocate(composer.Task):
         return 1.0
 
     def get_reward(self, physics):
-        palm, obj, target = (self.palm_position(physics), self.object_position(physics),
-                             self.target_position(physics))
+        del physics  # Reads the cached arrays of the compiled physics.
+        palm, obj, target = (self._site_xpos[self._palm_site], self._site_xpos[self._object_site],
+                             self._site_xpos[self._target_site])
         if self._reward_kind == "dense":
             return rewards.dense_reward(palm, obj, target)
         if self._reward_kind == "sparse":
@@ -254,5 +266,5 @@ class Relocate(composer.Task):
             raise RuntimeError("reward='pose' needs a target finger pose: call "
                                "env.task.set_target_pose(pose) after each reset")
         return rewards.pose_reward(self._step_count, self._switch_step,
-                                   self.finger_positions(physics), self._target_pose, palm, obj,
+                                   self._qpos[self._finger_qpos], self._target_pose, palm, obj,
                                    target, self._pose_config)

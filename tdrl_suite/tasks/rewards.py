@@ -14,25 +14,29 @@ LIFT_HEIGHT = 0.04  # Object z above which DAPG counts it as lifted.
 NEAR_TARGET, AT_TARGET = 0.1, 0.05  # Proximity-bonus radii (m).
 
 
+def _distance(a, b) -> float:
+    return float(np.linalg.norm(a - b))
+
+
 def lift_and_proximity_bonus(object_position, target_position) -> float:
     """DAPG's bonuses: +10 within 10 cm of the target, +20 more within 5 cm."""
-    distance = np.linalg.norm(object_position - target_position)
+    distance = _distance(object_position, target_position)
     return 10.0 * (distance < NEAR_TARGET) + 20.0 * (distance < AT_TARGET)
 
 
 def dense_reward(palm_position, object_position, target_position) -> float:
     """DAPG relocate: approach, then (once lifted) carry the object to the target."""
-    reward = -0.1 * np.linalg.norm(palm_position - object_position)
+    reward = -0.1 * _distance(palm_position, object_position)
     if object_position[2] > LIFT_HEIGHT:
         reward += 1.0
-        reward -= 0.5 * np.linalg.norm(palm_position - target_position)
-        reward -= 0.5 * np.linalg.norm(object_position - target_position)
+        reward -= 0.5 * _distance(palm_position, target_position)
+        reward -= 0.5 * _distance(object_position, target_position)
     return float(reward + lift_and_proximity_bonus(object_position, target_position))
 
 
 def sparse_reward(object_position, target_position) -> float:
     """The paper's baseline reward r_o:t = -|object - target|."""
-    return -float(np.linalg.norm(object_position - target_position))
+    return -_distance(object_position, target_position)
 
 
 def joint_reward(finger_positions, target_pose) -> float:
@@ -75,8 +79,8 @@ def pose_reward(step, switch_step, finger_positions, target_pose, palm_position,
     lambda_2 r_h:o + lambda_3 r_o:t (+ DAPG's bonuses if `config.bonuses`)."""
     if step <= switch_step:
         return config.joint_weight * joint_reward(finger_positions, target_pose)
-    reward = (-config.reach_weight * np.linalg.norm(palm_position - object_position)
-              - config.relocate_weight * np.linalg.norm(object_position - target_position))
+    reward = (-config.reach_weight * _distance(palm_position, object_position)
+              - config.relocate_weight * _distance(object_position, target_position))
     if config.bonuses:
         if object_position[2] > LIFT_HEIGHT:
             reward += 1.0
