@@ -1,7 +1,28 @@
-"""Natural policy gradient (mjrl's NPG) as an actor/learner pair in JAX."""
+"""Natural policy gradient (mjrl's NPG) as an actor/learner pair in JAX.
 
-from tdrl_suite.agents.npg.acting import NPGActor, NPGActorFactory, policy_forward
-from tdrl_suite.agents.npg.builder import NPGBuilder, policy_sizes, train
-from tdrl_suite.agents.npg.config import NPGConfig
-from tdrl_suite.agents.npg.learning import LearnerState, NPGLearner
-from tdrl_suite.agents.npg.networks import NPGNetworks, make_networks
+Names load on first use (PEP 562), so an actor process that needs only
+``acting`` never imports JAX: it starts in about a second instead of three.
+"""
+
+import importlib
+
+_EXPORTS = {
+    "NPGActor": "acting",
+    "NPGActorFactory": "acting",
+    "policy_forward": "acting",
+    "NPGBuilder": "builder",
+    "policy_sizes": "builder",
+    "train": "builder",
+    "NPGConfig": "config",
+    "LearnerState": "learning",
+    "NPGLearner": "learning",
+    "NPGNetworks": "networks",
+    "make_networks": "networks",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)

@@ -1,0 +1,89 @@
+"""Backends run the same seeded episodes to the same trajectories, and survive dead actors."""
+
+import os
+import signal
+import threading
+import time
+
+import jax
+import numpy as np
+import pytest
+
+from tdrl_suite.agents import backends, core, workers
+from tdrl_suite.agents.backends import local
+from tdrl_suite.agents.npg import NPGActorFactory, networks as networks_lib
+
+SPEC = workers.WorkerSpec(
+    workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=1.0), NPGActorFactory()
+)
+
+
+def _source(version, seed=0):
+    nets = networks_lib.make_networks(5, 1, last_layer_scale=1.0)
+    params, _ = networks_lib.init_params(nets, jax.random.PRNGKey(seed))
+    return core.StaticVariableSource({"policy": params, "version": version})
+
+
+def _assert_same(trajectories, expected):
+    assert len(trajectories) == len(expected)
+    for got, want in zip(trajectories, expected):
+        assert got.episode_seed == want.episode_seed and got.version == want.version
+        np.testing.assert_array_equal(got.observations, want.observations)
+        np.testing.assert_array_equal(got.actions, want.actions)
+        np.testing.assert_array_equal(got.rewards, want.rewards)
+
+
+def test_unknown_backend_and_start_method_fail():
+    with pytest.raises(ValueError, match="valid backends"):
+        backends.make_sampler("threads", SPEC)
+    with pytest.raises(ValueError, match="fork is unsafe"):
+        backends.make_sampler("multiprocess", SPEC, num_workers=2, start_method="fork")
+
+
+def test_multiprocess_matches_local_and_recovers_from_killed_actor():
+    seeds = core.episode_seeds(0, 0, 6)
+    many_seeds = core.episode_seeds(0, 1, 40)
+    first, second = _source(version=0), _source(version=1, seed=1)
+    in_process = local.LocalSampler(SPEC)
+    expected_first = in_process.collect(first, seeds)
+    expected_second = in_process.collect(second, many_seeds)
+
+    with backends.make_sampler("multiprocess", SPEC, num_workers=2) as sampler:
+        _assert_same(sampler.collect(first, seeds), expected_first)
+        victim = sampler.worker_pids[0]
+        killer = threading.Timer(0.2, os.kill, (victim, signal.SIGKILL))
+        killer.start()
+        start = time.perf_counter()
+        trajectories = sampler.collect(second, many_seeds)
+        killer.join()
+        assert time.perf_counter() - start > 0.2, "collection ended before the kill"
+        assert sampler.num_failures == 1
+        assert victim not in sampler.worker_pids and len(sampler.worker_pids) == 2
+        _assert_same(trajectories, expected_second)
+
+
+def test_worker_errors_surface_with_traceback():
+    bad = workers.WorkerSpec(workers.SuiteEnvironmentFactory("cartpole", "no_such_task"), NPGActorFactory())
+    with backends.make_sampler("multiprocess", bad, num_workers=1) as sampler:
+        with pytest.raises(RuntimeError, match="no_such_task"):
+            sampler.collect(_source(0), [0])
+
+
+@pytest.mark.slow
+def test_ray_matches_local_and_recovers_from_killed_actor():
+    import ray
+
+    from tdrl_suite.agents.backends import ray_actors
+
+    seeds = core.episode_seeds(0, 0, 6)
+    source = _source(version=0)
+    expected = local.LocalSampler(SPEC).collect(source, seeds)
+    ray_actors.init_local_ray(num_cpus=2)
+    try:
+        with backends.make_sampler("ray", SPEC, num_workers=2) as sampler:
+            _assert_same(sampler.collect(source, seeds), expected)
+            os.kill(sampler.worker_pids[0], signal.SIGKILL)
+            _assert_same(sampler.collect(source, seeds), expected)
+            assert sampler.num_failures >= 1
+    finally:
+        ray.shutdown()
