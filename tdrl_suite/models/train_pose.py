@@ -11,6 +11,7 @@ returned by ``pose_dataset.load_tuples``; the caller passes them in, so any sour
 """
 
 import dataclasses
+import functools
 import importlib
 import time
 from typing import Callable, NamedTuple, Optional
@@ -108,6 +109,23 @@ def predict(apply_fn: Callable, variables, affordances, reference_poses, batch_s
     return np.concatenate([np.asarray(c) for c in chunks])
 
 
+@functools.lru_cache(maxsize=8)
+def _compiled(model: nn.Module, learning_rate: float, b1: float, b2: float):
+    """(optimiser, jitted init, train step and apply), cached so repeated runs compile once."""
+    optimiser = optax.adam(learning_rate, b1=b1, b2=b2)
+
+    @jax.jit
+    def train_step(state, stats, batch):
+        def loss_fn(params):
+            predicted = model.apply({"params": params, "stats": stats}, batch[0], batch[1])
+            return jnp.mean((predicted - batch[2]) ** 2)
+
+        loss, grads = jax.value_and_grad(loss_fn)(state.params)
+        return state.apply_gradients(grads=grads), loss
+
+    return optimiser, jax.jit(model.init), train_step, jax.jit(model.apply)
+
+
 def train(model: nn.Module, train_tuples: Tuples, val_tuples: Tuples, config: TrainConfig,
           progress_fn: Optional[Callable[[dict], None]] = None) -> TrainResult:
     """Trains ``model`` (a module of (affordances, reference_poses) → pose) on the tuples.
@@ -119,22 +137,13 @@ def train(model: nn.Module, train_tuples: Tuples, val_tuples: Tuples, config: Tr
     batch_size = min(config.batch_size, len(targets))
     start = time.perf_counter()
 
-    variables = model.init(jax.random.PRNGKey(config.seed), affordances[:1], reference_poses[:1])
+    optimiser, init_fn, train_step, apply_fn = _compiled(
+        model, config.learning_rate, config.b1, config.b2)
+    variables = init_fn(jax.random.PRNGKey(config.seed), affordances[:1], reference_poses[:1])
     stats = affordance_stats(affordances)
-    state = train_state.TrainState.create(
-        apply_fn=model.apply, params=variables["params"],
-        tx=optax.adam(config.learning_rate, b1=config.b1, b2=config.b2))
-
-    @jax.jit
-    def train_step(state, batch):
-        def loss_fn(params):
-            predicted = state.apply_fn({"params": params, "stats": stats}, batch[0], batch[1])
-            return jnp.mean((predicted - batch[2]) ** 2)
-
-        loss, grads = jax.value_and_grad(loss_fn)(state.params)
-        return state.apply_gradients(grads=grads), loss
-
-    apply_fn = jax.jit(model.apply)
+    # The cached apply_fn keeps the state's static fields equal across runs (no recompiles).
+    state = train_state.TrainState.create(apply_fn=apply_fn, params=variables["params"],
+                                          tx=optimiser)
     rng = np.random.default_rng(config.seed)
     history, epoch, converged = [], 0, False
     while state.step < config.max_steps and not converged:
@@ -144,7 +153,8 @@ def train(model: nn.Module, train_tuples: Tuples, val_tuples: Tuples, config: Tr
             if state.step >= config.max_steps:
                 break
             index = order[i:i + batch_size]
-            state, loss = train_step(state, (affordances[index], reference_poses[index], targets[index]))
+            state, loss = train_step(
+                state, stats, (affordances[index], reference_poses[index], targets[index]))
             losses.append(loss)
         epoch += 1
         current = {"params": state.params, "stats": stats}
