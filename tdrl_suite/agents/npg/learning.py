@@ -335,7 +335,7 @@ class NPGLearner(core.Learner):
     ):
         self._networks = networks
         self._horizon = horizon
-        self._normalized_step_size = normalized_step_size
+        self._max_kl = max_kl_factor * normalized_step_size
         init, self._update = _jitted_functions(
             networks,
             value_learning_rate,
@@ -389,7 +389,7 @@ class NPGLearner(core.Learner):
                 "NPG update %d rejected, policy unchanged: kl=%.4g (limit %.4g), g'F^-1g=%.4g",
                 self._version,
                 metrics["kl"],
-                self._normalized_step_size,
+                self._max_kl,
                 metrics["g_dot_natural_gradient"],
             )
         if not metrics["value_accepted"]:

@@ -1,0 +1,35 @@
+"""NPG learns a dm_control suite task well above a measured random policy."""
+
+import numpy as np
+
+from tdrl_suite.agents import core, workers
+from tdrl_suite.agents.npg import NPGConfig, train
+
+FACTORY = workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=2.0)  # 200 steps
+
+
+def _random_policy_return(seeds):
+    environment = FACTORY(0)
+    spec = environment.action_spec()
+    returns = []
+    for seed in seeds:
+        core.reseed_environment(environment, seed)
+        rng = np.random.default_rng(seed)
+        timestep, total = environment.reset(), 0.0
+        while not timestep.last():
+            timestep = environment.step(rng.uniform(spec.minimum, spec.maximum))
+            total += timestep.reward
+        returns.append(total)
+    return float(np.mean(returns)), float(np.std(returns))
+
+
+def test_npg_beats_random_policy_on_cartpole_balance():
+    config = NPGConfig(num_trajectories=20, max_episode_steps=200)
+    learner, history = train(FACTORY, config, num_iterations=20, seed=0)
+    random_mean, random_std = _random_policy_return(core.episode_seeds(0, 99, 20))
+    final = np.mean([m["episode_return_mean"] for m in history[-2:]])
+    # Measured: random 119 +- 16 per episode; NPG's last two iterations average 178.
+    assert final > random_mean + 2 * random_std, (final, random_mean, random_std)
+    assert history[0]["episode_return_mean"] < random_mean + random_std
+    assert learner.version == 20
+    assert all(m["policy_accepted"] for m in history[:3])
