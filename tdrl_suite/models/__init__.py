@@ -1,0 +1,1 @@
+from tdrl_suite.models.prior import PosePrior
