@@ -95,3 +95,21 @@ def test_same_seed_same_percept():
     first, second = (perception.perceive(env.physics, seed=7) for _ in range(2))
     for field in ("points", "normals", "mask", "affordances", "scores", "table_plane"):
         assert np.array_equal(getattr(first, field), getattr(second, field)), field
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", tasks.ALL_TASKS)
+def test_many_resets(name):
+    """The default tests' mask and grasp checks over 50 more episode starts."""
+    env = tasks.load(name, seed=100)
+    for reset in range(50):
+        env.reset()
+        physics, geoms = env.physics, env.task.prop.geoms
+        percept = perception.perceive(physics, seed=reset)
+        truth = perception_truth.object_mask(physics, geoms, perception.PERCEPTION_CAMERA, SIZE)
+        assert (percept.mask & truth).sum() / (percept.mask | truth).sum() >= 0.8, (name, reset)
+        best = percept.affordances[:1]
+        assert perception_truth.signed_distance(physics, geoms, best[:, :3])[0] <= 0.03, (name, reset)
+        if name in ELONGATED:
+            closing = affordance.matrix_from_affordance(best[0])[:, 0]
+            assert abs(closing @ _long_axis(env)) <= np.sin(np.deg2rad(20)), (name, reset)
