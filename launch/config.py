@@ -1,0 +1,162 @@
+"""The configuration of one training run: presets, validation, JSON in the workdir.
+
+Flags become a ``RunConfig`` in ``launch.run``; everything after that reads the
+config, never flags. ``RESULT_FIELDS`` decide whether an existing workdir holds
+"the same run": changing any of them in a workdir is refused unless overwritten,
+while the rest (budget, cadence, where episodes run) may change on a resume.
+"""
+
+import dataclasses
+import json
+import os
+import tempfile
+
+AGENTS = ("tdrl", "npg", "tdrl_dapg")
+BACKENDS = ("local", "multiprocess", "ray")
+PRESETS = ("quick", "paper")
+DMC_PREFIX = "dmc:"
+
+# The reward each agent trains on, as the paper compares them (NPG on r_o:t, T-DRL on Eq. 6).
+AGENT_REWARDS = {"npg": "sparse", "tdrl": "pose", "tdrl_dapg": "pose"}
+
+# Preset values for the flags a user leaves unset. `paper` is the paper's budget
+# (5000 iterations of 200 episodes of 1000 steps); `quick` fits a 2-core machine in
+# tens of minutes (about 0.7 M environment steps).
+PRESET_VALUES = {
+    "quick": dict(num_iterations=150, num_episodes=24, horizon=200, eval_every=10,
+                  eval_episodes=10, video_every=50, checkpoint_every=10),
+    "paper": dict(num_iterations=5000, num_episodes=200, horizon=1000, eval_every=50,
+                  eval_episodes=20, video_every=500, checkpoint_every=25),
+}
+
+
+
+class UsageError(ValueError):
+    """A bad flag value or workdir; ``launch`` commands report it in one line and exit 2."""
+
+
+RESULT_FIELDS = ("task", "agent", "seed", "num_episodes", "horizon", "reward")
+CONFIG_FILE = "config.json"
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """One training run.
+
+    Attributes:
+      task: a name in ``tdrl_suite.tasks.ALL_TASKS`` or ``dmc:<domain>-<task>``.
+      agent: one of ``AGENTS``.
+      seed: seeds the learner's initialisation and every episode.
+      num_iterations: policy updates in all (a resumed run continues up to it).
+      num_episodes: episodes per iteration.
+      horizon: steps per episode.
+      reward: the task's reward kind; None for dm_control suite tasks.
+      num_actors: episode workers.
+      backend: where episodes run, one of ``BACKENDS``.
+      ray_address: a Ray cluster to join (None: a local one).
+      eval_every: evaluate the deterministic policy every this many iterations (0: never).
+      eval_episodes: episodes per evaluation.
+      video_every: write an evaluation video every this many iterations (0: never).
+      checkpoint_every: checkpoint every this many iterations (and always at the end).
+      preset: the preset that filled unset flags.
+    """
+
+    task: str
+    agent: str
+    seed: int
+    num_iterations: int
+    num_episodes: int
+    horizon: int
+    reward: str | None
+    num_actors: int = 1
+    backend: str = "local"
+    ray_address: str | None = None
+    eval_every: int = 10
+    eval_episodes: int = 10
+    video_every: int = 0
+    checkpoint_every: int = 10
+    preset: str = "quick"
+
+    def __post_init__(self):
+        if self.agent not in AGENTS:
+            raise UsageError(f"unknown agent {self.agent!r}; valid agents: {', '.join(AGENTS)}")
+        if self.backend not in BACKENDS:
+            raise UsageError(f"unknown backend {self.backend!r}; valid backends: {', '.join(BACKENDS)}")
+        if self.preset not in PRESETS:
+            raise UsageError(f"unknown preset {self.preset!r}; valid presets: {', '.join(PRESETS)}")
+        for name in ("num_iterations", "num_episodes", "horizon", "num_actors", "checkpoint_every"):
+            if getattr(self, name) < 1:
+                raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("seed", "eval_every", "eval_episodes", "video_every"):
+            if getattr(self, name) < 0:
+                raise UsageError(f"--{name} must not be negative, got {getattr(self, name)}")
+        if self.backend == "local" and self.num_actors != 1:
+            raise UsageError(
+                f"--backend=local runs one actor, got --num_actors={self.num_actors}; "
+                "use --backend=multiprocess or --backend=ray for more"
+            )
+        if self.eval_every and not self.eval_episodes:
+            raise UsageError("--eval_episodes must be positive when --eval_every is")
+
+    @property
+    def is_dmc(self) -> bool:
+        return self.task.startswith(DMC_PREFIX)
+
+    def result_fields(self) -> dict:
+        return {name: getattr(self, name) for name in RESULT_FIELDS}
+
+    def run_name(self) -> str:
+        """``<task>_<agent>_<seed>``, safe as a directory name."""
+        return f"{self.task.replace(':', '-')}_{self.agent}_{self.seed}"
+
+
+def default_workdir(config: RunConfig) -> str:
+    return os.path.join("runs", config.run_name())
+
+
+def write_json_atomically(path: str, payload: dict):
+    """Writes JSON to a temporary file beside ``path``, then renames it over ``path``."""
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, temporary = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".json")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(payload, f, indent=2, sort_keys=True)
+            f.write("\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        os.unlink(temporary)
+        raise
+
+
+def save_config(workdir: str, config: RunConfig, agent_config: dict):
+    write_json_atomically(
+        os.path.join(workdir, CONFIG_FILE),
+        {"run": dataclasses.asdict(config), "agent": agent_config},
+    )
+
+
+def load_config(workdir: str) -> tuple[RunConfig, dict]:
+    """(run config, agent config dict) of the run in ``workdir``."""
+    path = os.path.join(workdir, CONFIG_FILE)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path} does not exist: {workdir!r} holds no training run")
+    with open(path) as f:
+        payload = json.load(f)
+    return RunConfig(**payload["run"]), payload["agent"]
+
+
+def config_differences(saved: tuple[RunConfig, dict], wanted: tuple[RunConfig, dict]) -> list[str]:
+    """``name: saved -> wanted`` for each result field or agent setting that differs."""
+    (saved_run, saved_agent), (wanted_run, wanted_agent) = saved, wanted
+    differences = [
+        f"{name}: {value!r} -> {wanted_run.result_fields()[name]!r}"
+        for name, value in saved_run.result_fields().items()
+        if value != wanted_run.result_fields()[name]
+    ]
+    for name in sorted(set(saved_agent) | set(wanted_agent)):
+        if saved_agent.get(name) != wanted_agent.get(name):
+            differences.append(f"agent.{name}: {saved_agent.get(name)!r} -> {wanted_agent.get(name)!r}")
+    return differences

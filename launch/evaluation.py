@@ -1,0 +1,107 @@
+"""Evaluation of a deterministic policy on held-out episode seeds.
+
+Training episode seeds are ``episode_seeds(seed, iteration, num_episodes)``;
+evaluation seeds come from their own seed stream and any that a training
+iteration of the run also uses are dropped, so the two sets are disjoint.
+"""
+
+import dataclasses
+
+import dm_env
+import numpy as np
+
+from launch import environments, video
+from tdrl_suite.agents import StaticVariableSource, VariableClient, episode_seeds, reseed_environment
+from tdrl_suite.agents.npg import NPGActor
+
+EVALUATION_STREAM = 0xE7A1  # Separates the evaluation seed stream from training's (seed, iteration).
+
+
+def training_seeds(seed: int, num_iterations: int, num_episodes: int) -> set[int]:
+    """Every episode seed a run's training iterations use."""
+    seeds = set()
+    for iteration in range(num_iterations):
+        seeds.update(int(s) for s in episode_seeds(seed, iteration, num_episodes))
+    return seeds
+
+
+def evaluation_seeds(seed: int, count: int, exclude: set[int], stream: int = 0) -> list[int]:
+    """``count`` distinct seeds from the evaluation stream ``stream``, none in ``exclude``."""
+    if count < 1:
+        raise ValueError(f"count must be at least 1, got {count}")
+    generator = np.random.SeedSequence([seed, EVALUATION_STREAM, stream])
+    chosen, seen = [], set(exclude)
+    while len(chosen) < count:
+        for value in generator.generate_state(2 * count, np.uint32):
+            if int(value) not in seen:
+                seen.add(int(value))
+                chosen.append(int(value))
+        generator = generator.spawn(1)[0]
+    return chosen[:count]
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeResult:
+    seed: int
+    episode_return: float
+    length: int
+    success: bool | None  # None: the task has no success metric.
+
+
+def evaluate_policy(
+    environment_factory,
+    policy_params: dict,
+    seeds: list[int],
+    conditioner_factory=None,
+    video_episodes: int = 0,
+) -> tuple[list[EpisodeResult], video.Clip | None]:
+    """Runs the policy's mean action on each seed's episode.
+
+    Returns the per-episode results and, if ``video_episodes``, a clip of the
+    first ``video_episodes`` episodes (frames every ``video.FRAME_STRIDE`` steps).
+    """
+    environment = environment_factory(seeds[0])
+    source = StaticVariableSource({"policy": policy_params, "version": 0})
+    conditioner = conditioner_factory(environment) if conditioner_factory else None
+    actor = NPGActor(VariableClient(source), environment.action_spec(),
+                     conditioner=conditioner, deterministic=True)
+    renderer = video.FrameRenderer(environment) if video_episodes else None
+    results, frames = [], []
+    for index, seed in enumerate(seeds):
+        if not reseed_environment(environment, seed):
+            raise ValueError(f"cannot reseed environment {type(environment).__name__} for evaluation")
+        actor.reseed(seed)
+        record = index < video_episodes
+        episode_return, length = _run_episode(environment, actor, frames if record else None, renderer)
+        results.append(EpisodeResult(seed, episode_return, length,
+                                     environments.episode_success(environment)))
+    clip = video.Clip(frames, video.frames_per_second(environment)) if video_episodes else None
+    return results, clip
+
+
+def _run_episode(environment: dm_env.Environment, actor, frames, renderer) -> tuple[float, int]:
+    timestep = environment.reset()
+    actor.observe_first(timestep)
+    episode_return, length = 0.0, 0
+    if frames is not None:
+        frames.append(renderer())
+    while not timestep.last():
+        action = actor.select_action(timestep.observation)
+        timestep = environment.step(action)
+        actor.observe(action, timestep)
+        episode_return += float(timestep.reward or 0.0)
+        length += 1
+        if frames is not None and (length % video.FRAME_STRIDE == 0 or timestep.last()):
+            frames.append(renderer())
+    return episode_return, length
+
+
+def summarize(results: list[EpisodeResult]) -> dict:
+    """Success rate (None without a success metric), mean return and episode count."""
+    successes = [r.success for r in results]
+    success_rate = None if None in successes else float(np.mean(successes))
+    return {
+        "success_rate": success_rate,
+        "mean_return": float(np.mean([r.episode_return for r in results])),
+        "episodes": len(results),
+    }

@@ -1,0 +1,166 @@
+"""One training run in a workdir: build, resume, train, checkpoint, evaluate, film.
+
+Re-running the same config in the same workdir resumes from the newest
+checkpoint: learner parameters, value optimizer and RNG key come back through
+``Learner.save``/``restore``, and episode seeds derive from (seed, iteration),
+so the resumed run continues the same sequence. NPG keeps no observation
+normaliser (the value inputs are clipped, not normalised), so there is none to save.
+"""
+
+import os
+import shutil
+import time
+from collections.abc import Callable
+
+from launch import agents, checkpointing, environments, evaluation, metrics, video
+from launch import config as config_lib
+from tdrl_suite.agents import npg
+
+CHECKPOINT_DIR = "checkpoints"
+VIDEO_DIR = "videos"
+RUN_FILES = (config_lib.CONFIG_FILE, metrics.METRICS_FILE, metrics.TENSORBOARD_DIR,
+             CHECKPOINT_DIR, VIDEO_DIR, "eval.json", "eval_episodes.csv", "eval.mp4")
+TRAINING_EVALUATION_STREAM = 1  # launch.evaluate draws from stream 0.
+
+
+class WorkdirConflict(config_lib.UsageError):
+    """The workdir holds a run with a different config."""
+
+
+def prepare_workdir(workdir: str, run_config: config_lib.RunConfig, agent_config: dict,
+                    overwrite: bool):
+    """Refuses a workdir holding a different run (unless ``overwrite``); writes the config."""
+    if os.path.exists(os.path.join(workdir, config_lib.CONFIG_FILE)):
+        saved = config_lib.load_config(workdir)
+        differences = config_lib.config_differences(saved, (run_config, agent_config))
+        if differences and not overwrite:
+            raise WorkdirConflict(
+                f"workdir {workdir!r} holds a run with a different config "
+                f"({'; '.join(differences)}); pass --overwrite to replace it or pick another --workdir"
+            )
+    if overwrite:
+        for name in RUN_FILES:
+            path = os.path.join(workdir, name)
+            if os.path.isdir(path):
+                shutil.rmtree(path)
+            elif os.path.exists(path):
+                os.remove(path)
+    os.makedirs(workdir, exist_ok=True)
+    config_lib.save_config(workdir, run_config, agent_config)
+
+
+def build_learner(run_config: config_lib.RunConfig, setup: agents.AgentSetup, environment_factory):
+    """A freshly initialised learner for the run (restore a checkpoint into it to resume)."""
+    builder = npg.NPGBuilder(setup.npg_config)
+    sizes = npg.policy_sizes(environment_factory(run_config.seed), setup.conditioner_factory)
+    return builder.make_learner(builder.make_networks(*sizes), run_config.seed)
+
+
+def latest_learner(workdir: str):
+    """(run config, agent setup, environment factory, learner at its newest checkpoint)."""
+    run_config, _ = config_lib.load_config(workdir)
+    setup = agents.make_agent(run_config)
+    factory = environments.make_environment_factory(
+        run_config.task, run_config.reward, run_config.horizon)
+    learner = build_learner(run_config, setup, factory)
+    state = checkpointing.CheckpointManager(os.path.join(workdir, CHECKPOINT_DIR)).restore_latest(learner)
+    if state is None:
+        raise FileNotFoundError(f"{workdir!r} has no checkpoint yet")
+    return run_config, setup, factory, learner
+
+
+def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
+        log: Callable[[str], None] = print) -> dict:
+    """Trains up to ``run_config.num_iterations``; returns the last iteration's row."""
+    setup = agents.make_agent(run_config)
+    factory = environments.make_environment_factory(
+        run_config.task, run_config.reward, run_config.horizon)
+    prepare_workdir(workdir, run_config, setup.config_dict(), overwrite)
+    log(f"{run_config.run_name()}: {run_config.num_iterations} iterations x "
+        f"{run_config.num_episodes} episodes x {run_config.horizon} steps in {workdir}")
+    learner = build_learner(run_config, setup, factory)
+    checkpoints = checkpointing.CheckpointManager(os.path.join(workdir, CHECKPOINT_DIR))
+    state = checkpoints.restore_latest(learner) or {
+        "iteration": 0, "total_steps": 0, "wall_seconds": 0.0, "eval_success_rate": None}
+    start = state["iteration"]
+    if start:
+        log(f"resumed {workdir} from the checkpoint of iteration {start}")
+    remaining = run_config.num_iterations - start
+    if remaining <= 0:
+        log(f"{workdir} is complete: iteration {start} of {run_config.num_iterations}")
+        return state
+    loop = _TrainingLoop(run_config, setup, factory, workdir, learner, checkpoints, state, log)
+    try:
+        npg.train(
+            factory, setup.npg_config, num_iterations=remaining, seed=run_config.seed,
+            backend=run_config.backend, num_workers=run_config.num_actors,
+            conditioner_factory=setup.conditioner_factory, ray_address=run_config.ray_address,
+            progress_fn=loop.after_iteration, learner=learner,
+        )
+    finally:
+        loop.writer.close()
+    return loop.last_row
+
+
+class _TrainingLoop:
+    """What happens after each learner update: metrics, evaluation, video, checkpoint."""
+
+    def __init__(self, run_config, setup, factory, workdir, learner, checkpoints, state, log):
+        self._config = run_config
+        self._setup = setup
+        self._factory = factory
+        self._workdir = workdir
+        self._learner = learner
+        self._checkpoints = checkpoints
+        self._state = dict(state)
+        self._log = log
+        self._start_iteration = state["iteration"]
+        self._session_start = time.perf_counter()
+        self._evaluation_seeds = None
+        self.writer = metrics.MetricsWriter(workdir, resume_iteration=state["iteration"])
+        self.last_row = dict(state)
+
+    def _due(self, every: int, iteration: int) -> bool:
+        return every > 0 and (iteration % every == 0 or iteration == self._config.num_iterations)
+
+    def after_iteration(self, update_metrics: dict):
+        c = self._config
+        iteration = self._learner.version
+        elapsed = update_metrics["sampling_seconds"] + update_metrics["update_seconds"]
+        self._state["total_steps"] += update_metrics["num_steps"]
+        row = dict(update_metrics, iteration=iteration, total_steps=self._state["total_steps"],
+                   steps_per_second=update_metrics["num_steps"] / max(elapsed, 1e-9))
+        evaluate, film = self._due(c.eval_every, iteration), self._due(c.video_every, iteration)
+        if evaluate or film:
+            row.update(self._evaluate(iteration, evaluate, film))
+        session = time.perf_counter() - self._session_start
+        row["wall_seconds"] = self._state["wall_seconds"] + session
+        self.writer.write(row)
+        if self._due(c.checkpoint_every, iteration):
+            self._checkpoints.save(iteration, self._learner, {
+                "total_steps": self._state["total_steps"], "wall_seconds": row["wall_seconds"],
+                "eval_success_rate": self._state["eval_success_rate"]})
+        per_iteration = session / (iteration - self._start_iteration)
+        eta = per_iteration * (c.num_iterations - iteration)
+        self._log(metrics.format_log_line(
+            dict(row, eval_success_rate=self._state["eval_success_rate"]), c.num_iterations, eta))
+        self.last_row = row
+
+    def _evaluate(self, iteration: int, evaluate: bool, film: bool) -> dict:
+        c = self._config
+        if self._evaluation_seeds is None:
+            exclude = evaluation.training_seeds(c.seed, c.num_iterations, c.num_episodes)
+            self._evaluation_seeds = evaluation.evaluation_seeds(
+                c.seed, max(c.eval_episodes, 1), exclude, stream=TRAINING_EVALUATION_STREAM)
+        seeds = self._evaluation_seeds if evaluate else self._evaluation_seeds[:1]
+        (policy,) = self._learner.get_variables(["policy"])
+        results, clip = evaluation.evaluate_policy(
+            self._factory, policy, seeds, self._setup.conditioner_factory,
+            video_episodes=1 if film else 0)
+        if film:
+            clip.write(os.path.join(self._workdir, VIDEO_DIR, f"iteration_{iteration:08d}.mp4"))
+        if not evaluate:
+            return {}
+        summary = evaluation.summarize(results)
+        self._state["eval_success_rate"] = summary["success_rate"]
+        return {"eval_success_rate": summary["success_rate"], "eval_return_mean": summary["mean_return"]}

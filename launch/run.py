@@ -1,0 +1,83 @@
+"""Trains an agent on a task, with checkpoints, metrics, evaluations and videos.
+
+    python -m launch.run --task=relocate_camera                 # quick preset, ./runs/...
+    python -m launch.run --task=dmc:cartpole-balance --num_iterations=50
+    python -m launch.run --task=relocate_mug --preset=paper --backend=ray --num_actors=16
+
+Re-running the same command resumes from the newest checkpoint in the workdir.
+Flags left unset take the preset's value (``launch.config.PRESET_VALUES``).
+"""
+
+import sys
+
+from absl import app, flags
+
+from launch import config as config_lib
+from launch import experiment
+
+_TASK = flags.DEFINE_string(
+    "task", None, "A Relocate task (relocate_<object>) or a dm_control suite task as dmc:<domain>-<task>.")
+_AGENT = flags.DEFINE_string("agent", "npg", f"One of {', '.join(config_lib.AGENTS)}.")
+_SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
+_PRESET = flags.DEFINE_string(
+    "preset", "quick", "quick: a 2-core run of tens of minutes; paper: 5000 x 200 x 1000.")
+_NUM_ITERATIONS = flags.DEFINE_integer("num_iterations", None, "Policy updates in all.")
+_NUM_EPISODES = flags.DEFINE_integer("num_episodes", None, "Episodes per iteration.")
+_HORIZON = flags.DEFINE_integer("horizon", None, "Steps per episode.")
+_REWARD = flags.DEFINE_string(
+    "reward", None, "Relocate reward override (dense, sparse, pose); default: the agent's "
+    f"({', '.join(f'{a}: {r}' for a, r in config_lib.AGENT_REWARDS.items())}).")
+_NUM_ACTORS = flags.DEFINE_integer("num_actors", 1, "Episode workers.")
+_BACKEND = flags.DEFINE_string("backend", "local", f"One of {', '.join(config_lib.BACKENDS)}.")
+_RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (default: start one).")
+_WORKDIR = flags.DEFINE_string("workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
+_EVAL_EVERY = flags.DEFINE_integer("eval_every", None, "Evaluate every this many iterations (0: never).")
+_EVAL_EPISODES = flags.DEFINE_integer("eval_episodes", None, "Episodes per evaluation.")
+_VIDEO_EVERY = flags.DEFINE_integer("video_every", None, "Write an MP4 every this many iterations (0: never).")
+_CHECKPOINT_EVERY = flags.DEFINE_integer("checkpoint_every", None, "Checkpoint every this many iterations.")
+_OVERWRITE = flags.DEFINE_boolean("overwrite", False, "Replace a run with a different config in --workdir.")
+
+_PRESET_FLAGS = {
+    "num_iterations": _NUM_ITERATIONS, "num_episodes": _NUM_EPISODES, "horizon": _HORIZON,
+    "eval_every": _EVAL_EVERY, "eval_episodes": _EVAL_EPISODES, "video_every": _VIDEO_EVERY,
+    "checkpoint_every": _CHECKPOINT_EVERY,
+}
+
+
+def run_config_from_flags() -> config_lib.RunConfig:
+    """The run's config: flags as given, the preset's values for those left unset."""
+    if _TASK.value is None:
+        from tdrl_suite import tasks
+
+        raise config_lib.UsageError(
+            f"--task is required; valid tasks: {', '.join(tasks.ALL_TASKS)}, or dmc:<domain>-<task>")
+    if _PRESET.value not in config_lib.PRESETS:
+        raise config_lib.UsageError(
+            f"unknown preset {_PRESET.value!r}; valid presets: {', '.join(config_lib.PRESETS)}")
+    preset = config_lib.PRESET_VALUES[_PRESET.value]
+    values = {name: preset[name] if holder.value is None else holder.value
+              for name, holder in _PRESET_FLAGS.items()}
+    reward = _REWARD.value
+    if reward is None and not _TASK.value.startswith(config_lib.DMC_PREFIX):
+        reward = config_lib.AGENT_REWARDS.get(_AGENT.value)
+    return config_lib.RunConfig(
+        task=_TASK.value, agent=_AGENT.value, seed=_SEED.value, reward=reward,
+        num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,
+        preset=_PRESET.value, **values)
+
+
+def main(argv):
+    if len(argv) > 1:
+        sys.exit(f"launch.run: error: unexpected arguments {argv[1:]}; flags look like --name=value")
+    try:
+        run_config = run_config_from_flags()
+        workdir = _WORKDIR.value or config_lib.default_workdir(run_config)
+        experiment.run(run_config, workdir, overwrite=_OVERWRITE.value,
+                       log=lambda line: print(line, flush=True))
+    except config_lib.UsageError as error:
+        print(f"launch.run: error: {error}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    app.run(main)
