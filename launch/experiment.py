@@ -20,7 +20,7 @@ CHECKPOINT_DIR = "checkpoints"
 VIDEO_DIR = "videos"
 RUN_FILES = (config_lib.CONFIG_FILE, metrics.METRICS_FILE, metrics.TENSORBOARD_DIR,
              CHECKPOINT_DIR, VIDEO_DIR, "eval.json", "eval_episodes.csv", "eval.mp4")
-TRAINING_EVALUATION_STREAM = 1  # launch.evaluate draws from stream 0.
+TRAINING_EVALUATION_STREAM = 2**32 - 1  # launch.evaluate draws from streams 0, 1, ... (its --seed).
 
 
 class WorkdirConflict(config_lib.UsageError):

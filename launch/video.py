@@ -72,11 +72,10 @@ def write_mp4(path: str, frames, fps: float):
         # of any fork, but subprocess's fork is followed by exec of ffmpeg at once.
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
-            writer = imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264",
-                                        pixelformat="yuv420p", macro_block_size=1)
-        with writer:
-            for frame in frames:
-                writer.append_data(np.asarray(frame, np.uint8))
+            with imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264",
+                                    pixelformat="yuv420p", macro_block_size=1) as writer:
+                for frame in frames:
+                    writer.append_data(np.asarray(frame, np.uint8))
         os.replace(temporary, path)
     except BaseException:
         os.unlink(temporary)
