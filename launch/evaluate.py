@@ -1,6 +1,6 @@
 """Evaluates a run's newest checkpoint: success over held-out episodes (the paper's protocol).
 
-    python -m launch.evaluate --workdir=runs/relocate_mug_npg_0 --episodes=100 [--seed=1] [--video]
+    python -m launch.evaluate --workdir=runs/relocate_bottle_npg_0 --episodes=100 [--seed=1] [--video]
 
 The deterministic policy (its mean action) runs on ``--episodes`` seeds that no
 training iteration of the run used. Writes ``eval.json`` and ``eval_episodes.csv``

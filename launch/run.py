@@ -2,7 +2,7 @@
 
     python -m launch.run --task=relocate_camera                 # quick preset, ./runs/...
     python -m launch.run --task=dmc:cartpole-balance --num_iterations=50
-    python -m launch.run --task=relocate_mug --preset=paper --backend=ray --num_actors=16
+    python -m launch.run --task=relocate_bottle --preset=paper --backend=ray --num_actors=16
 
 Re-running the same command resumes from the newest checkpoint in the workdir.
 Flags left unset take the preset's value (``launch.config.PRESET_VALUES``).
