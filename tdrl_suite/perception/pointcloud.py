@@ -1,9 +1,11 @@
-"""From a depth image to the object's points: back-projection, support plane, clusters.
+"""From back-projected depth pixels to the object's cloud: support plane, clusters,
+voxels and normals (the back-projection itself is `camera.Camera.back_project`).
 
 Segmentation uses geometry only (no colour, no renderer labels): the dominant plane
 in the view is the table; what stands above it splits into 3D clusters; the object is
 the largest cluster that rests on the plane and is no taller than a hand-held object,
-which rules out the hand and arm (they hover above the table and reach out of view).
+with any resting fragments close to it. That rules out the hand and arm, which hover
+above the table at an episode's start and rise far above any object.
 """
 
 import dataclasses
@@ -28,7 +30,8 @@ class SegmentationConfig:
       cluster_radius: points closer than this join one cluster (metres); a few times
         the ~5 mm pixel footprint at 0.7 m, far below the gap between hand and object.
       merge_radius: other resting clusters this close to the largest one are fragments
-        of the object (thin parts seen at a grazing angle break up), metres.
+        of the object, metres: thin parts seen at a grazing angle break up, and fingers
+        above the object cut its image into pieces ~5 cm apart.
       max_contact_height: a cluster rests on the plane if its lowest point is below this
         (a sphere's lowest visible point seen from 60 degrees up is ~0.5 radii high).
       max_object_height: clusters taller than this (metres) are not a hand-held object.
@@ -40,7 +43,7 @@ class SegmentationConfig:
     ransac_iterations: int = 64
     ransac_samples: int = 1024
     cluster_radius: float = 0.015
-    merge_radius: float = 0.04
+    merge_radius: float = 0.08
     max_contact_height: float = 0.05
     max_object_height: float = 0.3
     min_points: int = 30

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy import ndimage
 from scipy.spatial.transform import Rotation
 
 from tdrl_suite import perception, tasks
@@ -76,6 +77,26 @@ def test_elongated_objects_are_grasped_across(episodes):
         closing = affordance.matrix_from_affordance(r["percept"].affordances[0])[:, 0]
         off_perpendicular = np.degrees(np.arcsin(min(1.0, abs(closing @ r["long_axis"]))))
         assert off_perpendicular <= 20, f"{name}: closing axis {off_perpendicular:.1f} deg off"
+
+
+@pytest.mark.parametrize("name", tasks.ALL_TASKS)
+def test_hand_above_the_object_is_left_out(name):
+    env = tasks.load(name, seed=0)
+    env.reset()
+    physics, task = env.physics, env.task
+    # Mount slides: ARTx moves the palm along x, ARTy along z, ARTz along y.
+    offset = task.object_position(physics) - task.palm_position(physics)
+    physics.bind(task.hand.joints[:3]).qpos = [offset[0], -0.08, offset[1]]
+    physics.forward()
+    assert task.palm_position(physics)[2] < 0.08  # fingers a few cm above the object
+    percept = perception.perceive(physics)
+    truth = perception_truth.object_mask(physics, task.prop.geoms, perception.PERCEPTION_CAMERA, SIZE)
+    hand = perception_truth.object_mask(physics, task.hand.mjcf_model.find_all("geom"),
+                                        perception.PERCEPTION_CAMERA, SIZE)
+    assert hand.sum() > 1000  # the hand is in view, above and partly in front of the object
+    assert (percept.mask & truth).sum() / (percept.mask | truth).sum() >= 0.8
+    # Only mixed pixels on the hand's silhouette may be counted as the object.
+    assert not (percept.mask & ndimage.binary_erosion(hand)).any()
 
 
 @pytest.mark.parametrize("name", tasks.ALL_TASKS)
