@@ -38,8 +38,16 @@ def flatten_observation(observation: Any) -> np.ndarray:
     scalar contributes its elements in C order. dm_control suite and composer
     observations (dicts of arrays) and plain arrays all follow it.
     """
+    if isinstance(observation, dict):
+        # Fast path for the common flat dict of arrays (once per environment step);
+        # anything it cannot handle yields a non-numeric dtype and takes the full rule.
+        parts = [np.ravel(observation[key]) for key in sorted(observation)]
+        if parts:
+            flat = np.concatenate(parts)
+            if flat.dtype.kind in "biuf":
+                return flat.astype(np.float32, copy=False)
     parts = []
-    _collect_leaves(observation, parts, path="observation")
+    _collect_leaves(observation, parts, ())
     if not parts:
         return np.zeros((0,), np.float32)
     return np.concatenate(parts).astype(np.float32, copy=False)
@@ -48,15 +56,16 @@ def flatten_observation(observation: Any) -> np.ndarray:
 def _collect_leaves(value, parts, path):
     if isinstance(value, Mapping):
         for key in sorted(value):
-            _collect_leaves(value[key], parts, f"{path}[{key!r}]")
+            _collect_leaves(value[key], parts, path + (key,))
         return
     array = np.asarray(value)
-    if not (np.issubdtype(array.dtype, np.number) or array.dtype == np.bool_):
+    if array.dtype.kind not in "biuf":
+        where = "observation" + "".join(f"[{key!r}]" for key in path)
         raise ValueError(
-            f"{path} has dtype {array.dtype}; only numeric or boolean arrays can be "
+            f"{where} has dtype {array.dtype}; only numeric or boolean arrays can be "
             "flattened into an agent's observation"
         )
-    parts.append(array.astype(np.float32, copy=False).ravel())
+    parts.append(array.ravel())
 
 
 def flat_observation_size(observation_spec: Any) -> int:

@@ -45,7 +45,9 @@ class NPGActor(core.EpisodicActor):
         seed: int = 0,
     ):
         self._client = variable_client
-        self._action_spec = action_spec
+        self._low = np.asarray(action_spec.minimum, np.float32)
+        self._high = np.asarray(action_spec.maximum, np.float32)
+        self._dtype = action_spec.dtype
         self._adder = adder
         self._conditioner = conditioner
         self._deterministic = deterministic
@@ -91,8 +93,8 @@ class NPGActor(core.EpisodicActor):
         else:
             sample = mean + np.exp(log_std) * self._rng.standard_normal(mean.shape, np.float32)
         self._last_sample = sample
-        spec = self._action_spec
-        return np.clip(sample, spec.minimum, spec.maximum).astype(spec.dtype)
+        # np.minimum/np.maximum: a third of np.clip's cost on small arrays.
+        return np.minimum(np.maximum(sample, self._low), self._high).astype(self._dtype)
 
     def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep):
         del action  # The unclipped sample is what the policy's log-likelihood needs.
