@@ -83,10 +83,13 @@ def _figure(targets, predictions, errors: dict, path: Path) -> None:
     for i, (name, error) in enumerate(errors.items()):
         axis.bar(np.arange(len(FINGER_JOINTS)) + (i - (len(errors) - 1) / 2) * width,
                  error["mse"], width, label=name)
+    spans = FINGER_JOINT_RANGES[:, 1] - FINGER_JOINT_RANGES[:, 0]
+    axis.scatter(np.arange(len(FINGER_JOINTS)), (0.05 * spans) ** 2, marker="_", s=400,
+                 color="black", label="criterion: RMSE = 5% of range")
     axis.set_xticks(np.arange(len(FINGER_JOINTS)), FINGER_JOINTS)
     axis.set_yscale("log")
     axis.set_ylabel("MSE (rad²) on held-out tuples")
-    axis.legend(ncol=len(errors), fontsize=8)
+    axis.legend(ncol=len(errors) + 1, fontsize=8)
     figure.savefig(path, dpi=110)
 
 

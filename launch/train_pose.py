@@ -6,6 +6,7 @@ Tuples come from ``--tuples`` (``module:function``, called with a split name); a
 ``--val_fraction`` of the training tuples is held out for the stopping criterion.
 """
 
+import dataclasses
 import shlex
 import sys
 
@@ -50,7 +51,7 @@ def main(argv):
         "tuples": _TUPLES.value,
         "num_train_tuples": len(train_tuples[0]),
         "num_val_tuples": len(val_tuples[0]),
-        "train_config": train_config.__dict__,
+        "train_config": dataclasses.asdict(train_config),
         "steps": result.steps,
         "epochs": result.epochs,
         "converged": result.converged,
