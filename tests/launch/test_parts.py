@@ -1,0 +1,113 @@
+"""The launch modules on their own: checkpoints, metrics files, video, evaluation seeds, Table 1."""
+
+import csv
+import os
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from launch import checkpointing, evaluation, metrics, report, video
+from tdrl_suite.agents import npg
+
+
+@pytest.fixture(scope="module")
+def learner():
+    builder = npg.NPGBuilder(npg.NPGConfig(num_trajectories=2, max_episode_steps=5,
+                                           policy_hidden_sizes=(4,), value_hidden_sizes=(4,)))
+    return builder.make_learner(builder.make_networks(3, 2), seed=0)
+
+
+def test_checkpoints_are_whole_or_absent_and_the_newest_are_kept(tmp_path, learner):
+    directory = str(tmp_path / "checkpoints")
+    manager = checkpointing.CheckpointManager(directory, keep=2)
+    for iteration in (1, 2, 3):
+        manager.save(iteration, learner, {"total_steps": 10 * iteration})
+    assert manager.iterations() == [2, 3]
+    # What a kill -9 during a save leaves: a temporary directory and no rename.
+    os.makedirs(os.path.join(directory, ".tmp-abc"))
+    os.makedirs(os.path.join(directory, "ckpt_00000009"))  # No state.json: incomplete.
+    manager = checkpointing.CheckpointManager(directory, keep=2)
+    assert not os.path.exists(os.path.join(directory, ".tmp-abc"))
+    assert manager.iterations() == [2, 3]
+
+
+def test_restore_checks_the_checkpoint_matches_the_learner(tmp_path, learner):
+    manager = checkpointing.CheckpointManager(str(tmp_path))
+    manager.save(5, learner, {})  # The learner is at version 0, not 5.
+    with pytest.raises(ValueError, match="inconsistent: learner version 0, iteration 5"):
+        manager.restore_latest(learner)
+
+
+def test_metrics_writer_drops_rows_after_the_resumed_iteration(tmp_path):
+    writer = metrics.MetricsWriter(str(tmp_path))
+    for iteration in range(1, 6):
+        writer.write({"iteration": iteration, "kl": 0.01 * iteration, "policy_accepted": True})
+    writer.close()
+    writer = metrics.MetricsWriter(str(tmp_path), resume_iteration=3)
+    writer.write({"iteration": 4, "kl": 0.5})
+    writer.close()
+    rows = metrics.read_metrics(str(tmp_path / metrics.METRICS_FILE))
+    assert [row["iteration"] for row in rows] == [1, 2, 3, 4]
+    assert [row["kl"] for row in rows] == [0.01, 0.02, 0.03, 0.5]
+    assert rows[0]["policy_accepted"] == 1 and rows[3]["policy_accepted"] is None
+
+
+def test_log_line_shows_progress_success_return_kl_times_speed_and_eta():
+    line = metrics.format_log_line(
+        {"iteration": 7, "eval_success_rate": 0.25, "episode_return_mean": -12.5, "kl": 0.0251,
+         "sampling_seconds": 3.0, "update_seconds": 0.5, "steps_per_second": 1234.0},
+        num_iterations=150, eta_seconds=3725)
+    assert line.startswith("iter   7/150 success  25.0% return    -12.50 kl 0.0251")
+    assert "sample   3.00s learn  0.50s    1234 steps/s eta 1:02:05" in line
+
+
+def test_mp4_round_trips_its_frames(tmp_path):
+    frames = [np.full((48, 64, 3), 20 * i, np.uint8) for i in range(7)]
+    path = str(tmp_path / "clip.mp4")
+    video.write_mp4(path, frames, fps=25)
+    decoded = iio.imread(path)
+    assert decoded.shape == (7, 48, 64, 3)
+    np.testing.assert_allclose(decoded.mean(axis=(1, 2, 3)), [20 * i for i in range(7)], atol=3)
+    assert os.listdir(tmp_path) == ["clip.mp4"]  # No temporary file left behind.
+
+
+def test_evaluation_seeds_are_seeded_distinct_and_avoid_training_seeds():
+    training = evaluation.training_seeds(seed=0, num_iterations=50, num_episodes=20)
+    assert len(training) == 1000
+    seeds = evaluation.evaluation_seeds(0, 100, training)
+    assert seeds == evaluation.evaluation_seeds(0, 100, training)
+    assert len(set(seeds)) == 100 and not set(seeds) & training
+    assert set(seeds).isdisjoint(evaluation.evaluation_seeds(0, 100, training, stream=1))
+    # Seeds that a run trained on are skipped even when the stream would draw them.
+    avoided = evaluation.evaluation_seeds(0, 100, set(seeds[:10]))
+    assert avoided[:90] == seeds[10:] and not set(avoided) & set(seeds[:10])
+
+
+def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():
+    def run(task, agent, seed, success):
+        return {"task": task, "agent": agent, "seed": seed, "success_rate": success,
+                "mean_return": 0.0, "returns": np.zeros(3)}
+
+    runs = [run("relocate_mug_like", "npg", 0, 0.2), run("relocate_mug_like", "npg", 1, 0.4),
+            run("relocate_apple", "npg", 0, 0.9), run("relocate_apple", "tdrl", 0, 1.0)]
+    agents, rows = report.table1(runs)
+    assert agents == ["tdrl", "npg"]
+    by_object = {row["object"]: row for row in rows}
+    assert by_object["mug_like"]["npg"] == pytest.approx((30.0, np.sqrt(200.0), 2))
+    assert by_object["mug_like"]["tdrl"] is None
+    assert by_object[report.MEAN_ROW]["npg"] == pytest.approx((60.0, np.std([30, 90], ddof=1), 2))
+    assert by_object[report.MEAN_ROW]["tdrl"] == pytest.approx((100.0, 0.0, 1))
+
+
+def test_report_writes_markdown_csv_and_figure(tmp_path):
+    runs = [{"task": "relocate_apple", "agent": agent, "seed": seed, "success_rate": 0.5,
+             "mean_return": 0.0, "returns": np.linspace(0, seed + 1, 30)}
+            for agent in ("npg", "tdrl") for seed in range(2)]
+    md_path, csv_path = report.write_table1(*report.table1(runs), str(tmp_path))
+    with open(md_path) as f:
+        assert "| apple | 50.0 ± 0.0 | 50.0 ± 0.0 |" in f.read()
+    with open(csv_path) as f:
+        assert len(list(csv.DictReader(f))) == 4
+    report.plot_return_curves(runs, str(tmp_path / "figure.png"))
+    assert iio.imread(str(tmp_path / "figure.png")).shape[2] in (3, 4)

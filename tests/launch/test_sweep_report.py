@@ -1,0 +1,51 @@
+"""launch.sweep skips finished runs and runs the rest; launch.report builds Table 1 and Figure 4."""
+
+import csv
+import os
+import re
+
+import imageio.v3 as iio
+
+from tests.launch.conftest import FINAL_EVAL_EPISODES, TINY_OVERRIDES, TINY_TASK, launch
+
+
+def test_sweep_resumes_the_grid_and_report_builds_table1_from_two_runs(sweep_dir, tiny_run):
+    workdir, _ = tiny_run
+    finished = launch("evaluate", f"--workdir={workdir}", f"--episodes={FINAL_EVAL_EPISODES}")
+    assert finished.returncode == 0, finished.stderr[-3000:]
+
+    overrides = [f"--{k}={v}" for k, v in TINY_OVERRIDES.items()]
+    sweep = launch("sweep", f"--tasks={TINY_TASK}", "--agents=npg", "--seeds=2", f"--sweep_dir={sweep_dir}",
+                   f"--final_eval_episodes={FINAL_EVAL_EPISODES}", *overrides, timeout=400)
+    assert sweep.returncode == 0, sweep.stdout + sweep.stderr[-3000:]
+    assert "1 of 2 runs finished; running 1" in sweep.stdout
+    assert f"{TINY_TASK}_npg_1: done" in sweep.stdout
+    assert os.path.exists(os.path.join(sweep_dir, f"{TINY_TASK}_npg_1", "eval.json"))
+
+    again = launch("sweep", f"--tasks={TINY_TASK}", "--agents=npg", "--seeds=2", f"--sweep_dir={sweep_dir}",
+                   f"--final_eval_episodes={FINAL_EVAL_EPISODES}", *overrides)
+    assert again.returncode == 0 and "2 of 2 runs finished; running 0" in again.stdout
+
+    report = launch("report", f"--sweep_dir={sweep_dir}")
+    assert report.returncode == 0, report.stderr[-3000:]
+    assert "from 2 runs" in report.stdout
+    with open(os.path.join(sweep_dir, "table1.md")) as f:
+        table = f.read()
+    assert "| object | npg |" in table
+    assert re.search(r"\| camera \| 0\.0 ± 0\.0 \|", table)
+    assert re.search(r"\| mean over objects \| 0\.0 ± 0\.0 \|", table)
+    with open(os.path.join(sweep_dir, "table1.csv")) as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["object"], r["agent"], r["num"]) for r in rows] == [
+        ("camera", "npg", "2"), ("mean over objects", "npg", "1")]
+    figure = iio.imread(os.path.join(sweep_dir, "figure4_left.png"))
+    assert figure.ndim == 3 and figure.shape[0] > 100
+
+
+def test_sweep_refuses_unknown_names_before_running_anything(tmp_path):
+    for args, message in [(["--tasks=relocate_mug"], "unknown task 'relocate_mug'"),
+                          (["--agents=npg,ppo"], "unknown agent 'ppo'"),
+                          (["--agents=tdrl"], "agent 'tdrl' is not available yet")]:
+        result = launch("sweep", *args, f"--sweep_dir={tmp_path / 'sweep'}")
+        assert result.returncode == 2 and message in result.stderr, result.stderr
+    assert not os.path.exists(tmp_path / "sweep")
