@@ -5,6 +5,7 @@ from tdrl_suite.agents.backends import BACKENDS, Sampler, make_sampler
 from tdrl_suite.agents.core import (
     Actor,
     Batch,
+    Demonstrations,
     EnvironmentLoop,
     EpisodeConditioner,
     EpisodicActor,

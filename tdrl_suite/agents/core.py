@@ -190,6 +190,27 @@ class Batch(NamedTuple):
         )
 
 
+class Demonstrations(NamedTuple):
+    """Expert state-action pairs in the policy's observation format (for DAPG).
+
+    Attributes:
+      observations: (K, D) policy observations.
+      actions: (K, A) the expert's actions.
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+
+    @classmethod
+    def from_trajectories(cls, trajectories: Sequence[Trajectory]) -> "Demonstrations":
+        if not trajectories:
+            raise ValueError("no demonstration trajectories")
+        return cls(
+            observations=np.concatenate([t.observations[:-1] for t in trajectories]),
+            actions=np.concatenate([t.actions for t in trajectories]),
+        )
+
+
 class TrajectoryAdder:
     """Records one episode step by step (Acme's adder) and hands it on whole."""
 

@@ -9,6 +9,10 @@ import importlib
 _EXPORTS = {
     "NPGActor": "acting",
     "NPGActorFactory": "acting",
+    "ScriptedActor": "acting",
+    "ScriptedActorFactory": "acting",
+    "behaviour_cloning": "dapg",
+    "record_demonstrations": "dapg",
     "policy_forward": "acting",
     "NPGBuilder": "builder",
     "policy_sizes": "builder",

@@ -124,3 +124,47 @@ class NPGActorFactory:
             conditioner=conditioner,
             deterministic=self.deterministic,
         )
+
+
+class ScriptedActor(NPGActor):
+    """Acts with a scripted expert but records like an ``NPGActor`` (for DAPG's demos).
+
+    The expert has ``reset(timestep)`` and ``__call__(timestep) -> action``; the
+    recorded observations carry the same conditioner features the policy will see.
+    """
+
+    def __init__(self, expert, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._expert = expert
+        self._timestep = None
+
+    def observe_first(self, timestep: dm_env.TimeStep):
+        super().observe_first(timestep)  # The conditioner may set the task's target first.
+        self._expert.reset(timestep)
+        self._timestep = timestep
+
+    def select_action(self, observation) -> np.ndarray:
+        self._policy_observation(observation)
+        action = np.asarray(self._expert(self._timestep), np.float32)
+        self._last_sample = action
+        return np.minimum(np.maximum(action, self._low), self._high).astype(self._dtype)
+
+    def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep):
+        super().observe(action, next_timestep)
+        self._timestep = next_timestep
+
+
+@dataclasses.dataclass(frozen=True)
+class ScriptedActorFactory:
+    """Picklable recipe for a ``ScriptedActor``; ``expert_factory(environment)`` builds the expert."""
+
+    expert_factory: object
+
+    def __call__(self, environment, variable_client, adder, conditioner=None) -> ScriptedActor:
+        return ScriptedActor(
+            self.expert_factory(environment),
+            variable_client,
+            environment.action_spec(),
+            adder=adder,
+            conditioner=conditioner,
+        )

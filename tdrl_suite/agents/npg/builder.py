@@ -26,9 +26,15 @@ class NPGBuilder:
             last_layer_scale=c.last_layer_scale,
         )
 
-    def make_learner(self, networks: networks_lib.NPGNetworks, seed: int) -> learning.NPGLearner:
+    def make_learner(
+        self,
+        networks: networks_lib.NPGNetworks,
+        seed: int,
+        demonstrations: core.Demonstrations | None = None,
+    ) -> learning.NPGLearner:
+        """An NPG learner; with demonstrations, DAPG: cloned first, then demo-augmented."""
         c = self._config
-        return learning.NPGLearner(
+        learner = learning.NPGLearner(
             networks,
             seed=seed,
             horizon=c.max_episode_steps,
@@ -44,7 +50,18 @@ class NPGBuilder:
             value_batch_size=c.value_batch_size,
             value_epochs=c.value_epochs,
             observation_clip=c.observation_clip,
+            demonstrations=demonstrations,
+            demo_weight_initial=c.demo_weight_initial,
+            demo_weight_decay=c.demo_weight_decay,
         )
+        if demonstrations is not None and c.bc_epochs > 0:
+            learner.behaviour_clone(
+                demonstrations,
+                epochs=c.bc_epochs,
+                batch_size=c.bc_batch_size,
+                learning_rate=c.bc_learning_rate,
+            )
+        return learner
 
     def make_worker_spec(
         self,
@@ -83,17 +100,18 @@ def train(
     ray_address: str | None = None,
     progress_fn: Callable[[dict], None] | None = None,
     learner: learning.NPGLearner | None = None,
+    demonstrations: core.Demonstrations | None = None,
 ):
     """Runs NPG iterations; returns (learner, list of per-iteration metrics).
 
     Iteration k's episodes are seeded from (seed, learner version), so a run
     restored from a checkpoint continues the same sequence. Pass ``learner`` to
-    continue training a restored one.
+    continue training a restored one, ``demonstrations`` for DAPG.
     """
     builder = NPGBuilder(config)
     if learner is None:
         sizes = policy_sizes(environment_factory(seed), conditioner_factory)
-        learner = builder.make_learner(builder.make_networks(*sizes), seed)
+        learner = builder.make_learner(builder.make_networks(*sizes), seed, demonstrations)
     spec = builder.make_worker_spec(environment_factory, conditioner_factory, seed)
     history = []
     with backends.make_sampler(

@@ -26,6 +26,12 @@ class NPGConfig:
       value_batch_size: minibatch size of the value fit.
       value_epochs: passes over the batch in the value fit.
       observation_clip: value-function inputs are clipped to +-observation_clip.
+      demo_weight_initial: DAPG's lambda0, weight of the demo term at iteration 0
+        (used only when the learner is given demonstrations).
+      demo_weight_decay: DAPG's lambda1, the demo weight's decay per iteration.
+      bc_epochs: behaviour-cloning epochs before RL when given demonstrations (0: none).
+      bc_batch_size: behaviour-cloning minibatch size.
+      bc_learning_rate: behaviour-cloning Adam learning rate.
     """
 
     num_trajectories: int = 200
@@ -46,12 +52,18 @@ class NPGConfig:
     value_batch_size: int = 64
     value_epochs: int = 2
     observation_clip: float = 10.0
+    demo_weight_initial: float = 0.1
+    demo_weight_decay: float = 0.95
+    bc_epochs: int = 5
+    bc_batch_size: int = 32
+    bc_learning_rate: float = 1e-3
 
     def __post_init__(self):
         positive = (
             "num_trajectories", "max_episode_steps", "normalized_step_size",
             "cg_iterations", "max_kl_factor", "value_learning_rate",
-            "value_batch_size", "value_epochs", "observation_clip",
+            "value_batch_size", "value_epochs", "observation_clip", "bc_batch_size",
+            "bc_learning_rate",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -59,5 +71,12 @@ class NPGConfig:
         for name in ("discount", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"NPGConfig.{name} must lie in [0, 1], got {getattr(self, name)}")
+        for name in ("demo_weight_initial", "bc_epochs"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"NPGConfig.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.demo_weight_decay <= 1.0:
+            raise ValueError(
+                f"NPGConfig.demo_weight_decay must lie in [0, 1], got {self.demo_weight_decay}"
+            )
         if self.fvp_damping < 0:
             raise ValueError(f"NPGConfig.fvp_damping must be >= 0, got {self.fvp_damping}")

@@ -8,6 +8,11 @@ An update (Rajeswaran et al. 2017; Kakade 2001):
   4. theta += sqrt(delta / g'x) x, so that the quadratic model of the KL is delta / 2;
   5. rejection of a non-finite step or one whose measured KL exceeds max_kl_factor * delta;
   6. a value fit by Adam on discounted returns, after the policy step.
+
+With demonstrations (DAPG, Rajeswaran et al. 2018) the gradient of step 2 gains
+the term w * sum over demo pairs of grad log pi(a|s), normalised like the on-policy
+part, with w = lambda0 * lambda1^k at iteration k (mjrl's dapg.py: demo pairs get a
+constant advantage against the whitened on-policy ones); the Fisher stays on-policy.
 """
 
 import functools
@@ -25,7 +30,7 @@ from absl import logging
 from jax.flatten_util import ravel_pytree
 
 from tdrl_suite.agents import core
-from tdrl_suite.agents.npg import networks as networks_lib
+from tdrl_suite.agents.npg import dapg, networks as networks_lib
 
 # ----------------------------------------------------------------------------
 # Algorithm pieces (pure functions, tested on their own)
@@ -155,7 +160,9 @@ def make_update(
     """Builds ``update(state, observations, actions, rewards, mask, terminated)``."""
     policy, value = networks.policy, networks.value
 
-    def policy_step(policy_params, observations, actions, advantages, weights):
+    def policy_step(
+        policy_params, observations, actions, advantages, weights, demos, demo_weight
+    ):
         total = jnp.sum(weights)
         old_mean, old_log_std = jax.lax.stop_gradient(policy.apply(policy_params, observations))
         old_log_prob = networks_lib.gaussian_log_prob(old_mean, old_log_std, actions)
@@ -166,7 +173,11 @@ def make_update(
         def surrogate(flat_params):
             mean, log_std = policy.apply(unravel(flat_params), observations)
             ratio = jnp.exp(networks_lib.gaussian_log_prob(mean, log_std, actions) - old_log_prob)
-            return jnp.sum(weights * ratio * advantages) / total
+            demo_mean, _ = policy.apply(unravel(flat_params), demos[0])
+            demo_log_prob = networks_lib.gaussian_log_prob(demo_mean, log_std, demos[1])
+            return (
+                jnp.sum(weights * ratio * advantages) + demo_weight * jnp.sum(demo_log_prob)
+            ) / total
 
         surrogate_before, gradient = jax.value_and_grad(surrogate)(flat)
         direction, cg_steps, cg_residual = conjugate_gradient(
@@ -249,7 +260,18 @@ def make_update(
         }
         return new_params, new_opt, metrics
 
-    def update(state: LearnerState, observations, actions, rewards, mask, terminated):
+    def update(
+        state: LearnerState,
+        observations,
+        actions,
+        rewards,
+        mask,
+        terminated,
+        demo_observations,
+        demo_actions,
+        demo_weight,
+    ):
+        """One iteration; demo arrays may have zero rows (plain NPG)."""
         key, value_key = jax.random.split(state.key)
         features = networks_lib.value_features(observations, horizon, observation_clip)
         values = value.apply(state.value_params, features)
@@ -269,6 +291,8 @@ def make_update(
             actions.reshape(-1, actions.shape[-1]),
             advantages.reshape(-1),
             flat_weights,
+            (demo_observations, demo_actions),
+            demo_weight,
         )
         targets = discounted_returns(rewards, mask, discount)
         value_params, value_opt_state, value_metrics = value_fit(
@@ -332,7 +356,11 @@ class NPGLearner(core.Learner):
         value_batch_size: int,
         value_epochs: int,
         observation_clip: float,
+        demonstrations: core.Demonstrations | None = None,
+        demo_weight_initial: float = 0.1,
+        demo_weight_decay: float = 0.95,
     ):
+        """``demonstrations`` turn on DAPG's demo term, weighted initial * decay^k."""
         self._networks = networks
         self._horizon = horizon
         self._max_kl = max_kl_factor * normalized_step_size
@@ -354,6 +382,20 @@ class NPGLearner(core.Learner):
         )
         self._state = init(jax.random.PRNGKey(seed))
         self._version = 0
+        if demonstrations is None:
+            demonstrations = core.Demonstrations(
+                np.zeros((0, networks.observation_size), np.float32),
+                np.zeros((0, networks.action_size), np.float32),
+            )
+            demo_weight_initial = 0.0
+        expected = (networks.observation_size, networks.action_size)
+        found = (demonstrations.observations.shape[1], demonstrations.actions.shape[1])
+        if found != expected:
+            raise ValueError(
+                f"demonstrations have observation and action sizes {found}, policy has {expected}"
+            )
+        self._demonstrations = jax.tree.map(jnp.asarray, tuple(demonstrations))
+        self._demo_weight = (demo_weight_initial, demo_weight_decay)
 
     @property
     def version(self) -> int:
@@ -375,6 +417,7 @@ class NPGLearner(core.Learner):
                 f"batch observations have shape {batch.observations.shape}, expected "
                 f"(N, {expected[0]}, {expected[1]}) for horizon {self._horizon}"
             )
+        demo_weight = self._demo_weight[0] * self._demo_weight[1] ** self._version
         self._state, metrics = self._update(
             self._state,
             batch.observations,
@@ -382,6 +425,8 @@ class NPGLearner(core.Learner):
             batch.rewards,
             batch.mask,
             batch.terminated,
+            *self._demonstrations,
+            np.float32(demo_weight),
         )
         metrics = {name: np.asarray(value).item() for name, value in metrics.items()}
         if not metrics["policy_accepted"]:
@@ -400,8 +445,28 @@ class NPGLearner(core.Learner):
             episode_return_mean=float(returns.mean()),
             episode_length_mean=float(batch.lengths.mean()),
             num_steps=int(batch.mask.sum()),
+            demo_weight=demo_weight,
         )
         self._version += 1
+        return metrics
+
+    def behaviour_clone(
+        self, demonstrations: core.Demonstrations, *, epochs: int, batch_size: int,
+        learning_rate: float,
+    ) -> dict:
+        """DAPG's initialisation: fits the policy mean to demonstrations before any update."""
+        if self._version != 0:
+            raise ValueError(f"behaviour cloning initialises a policy; learner is at version {self._version}")
+        policy_params, metrics = dapg.behaviour_cloning(
+            self._networks,
+            self._state.policy_params,
+            demonstrations,
+            seed=int(jax.random.randint(self._state.key, (), 0, 2**31 - 1)),
+            epochs=epochs,
+            batch_size=batch_size,
+            learning_rate=learning_rate,
+        )
+        self._state = self._state._replace(policy_params=policy_params)
         return metrics
 
     def get_variables(self, names):

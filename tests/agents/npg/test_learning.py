@@ -89,7 +89,7 @@ def test_gae_and_returns_match_plain_loops():
         np.testing.assert_allclose(returns[i, :n], plain, rtol=1e-5, atol=1e-5)
 
 
-def _random_batch(learner, rng, num=8, horizon=20, obs_dim=4, act_dim=2, version=0):
+def random_batch(learner, rng, num=8, horizon=20, obs_dim=4, act_dim=2, version=0):
     trajectories = []
     for i in range(num):
         length = horizon if i % 2 else horizon // 2
@@ -110,7 +110,7 @@ def _learner(**overrides):
 
 def test_update_kl_matches_quadratic_model():
     learner = _learner(normalized_step_size=0.05)
-    metrics = learner.step(_random_batch(learner, np.random.default_rng(0)))
+    metrics = learner.step(random_batch(learner, np.random.default_rng(0)))
     assert metrics["policy_accepted"]
     # sqrt(delta / g'x) x makes the quadratic model 1/2 s'Fs delta / 2 (exactly, but for damping).
     np.testing.assert_allclose(metrics["quadratic_kl"], 0.025, rtol=1e-2)
@@ -121,7 +121,7 @@ def test_update_kl_matches_quadratic_model():
 def test_exploding_update_is_rejected_and_params_unchanged(caplog):
     learner = _learner(max_kl_factor=1e-3)
     before = ravel_pytree(learner.get_variables(["policy"])[0])[0]
-    metrics = learner.step(_random_batch(learner, np.random.default_rng(0)))
+    metrics = learner.step(random_batch(learner, np.random.default_rng(0)))
     assert not metrics["policy_accepted"]
     np.testing.assert_array_equal(ravel_pytree(learner.get_variables(["policy"])[0])[0], before)
     assert "rejected" in caplog.text
@@ -131,7 +131,7 @@ def test_exploding_update_is_rejected_and_params_unchanged(caplog):
 def test_non_finite_batch_is_rejected():
     learner = _learner()
     policy, value = learner.get_variables(["policy", "value"])
-    batch = _random_batch(learner, np.random.default_rng(0))
+    batch = random_batch(learner, np.random.default_rng(0))
     batch.rewards[0, 0] = np.nan
     metrics = learner.step(batch)
     assert not metrics["policy_accepted"] and not metrics["value_accepted"]
@@ -143,14 +143,14 @@ def test_non_finite_batch_is_rejected():
 def test_learner_rejects_off_policy_batch_and_unknown_variables():
     learner = _learner()
     with pytest.raises(ValueError, match="off-policy"):
-        learner.step(_random_batch(learner, np.random.default_rng(0), version=3))
+        learner.step(random_batch(learner, np.random.default_rng(0), version=3))
     with pytest.raises(ValueError, match="valid names"):
         learner.get_variables(["critic"])
 
 
 def test_save_restore_round_trip(tmp_path):
     learner = _learner()
-    learner.step(_random_batch(learner, np.random.default_rng(0)))
+    learner.step(random_batch(learner, np.random.default_rng(0)))
     path = str(tmp_path / "npg.ckpt")
     learner.save(path)
     assert os.listdir(tmp_path) == ["npg.ckpt"]  # The temporary file was renamed.
@@ -163,7 +163,7 @@ def test_save_restore_round_trip(tmp_path):
     ):
         np.testing.assert_array_equal(a, b)
     # Both continue identically.
-    batch = _random_batch(learner, np.random.default_rng(1), version=1)
+    batch = random_batch(learner, np.random.default_rng(1), version=1)
     assert learner.step(batch)["kl"] == restored.step(batch)["kl"]
 
 

@@ -1,0 +1,90 @@
+"""DAPG's additions to NPG: recorded demonstrations and behaviour-cloning initialisation.
+
+Rajeswaran et al. 2018 (the paper's ref 33): clone the demonstrations first, then
+train with the demo-augmented gradient that ``learning.make_update`` adds when the
+learner holds demonstrations. Defaults follow hand_dapg (batch 32, 5 epochs, lr 1e-3).
+"""
+
+import functools
+from collections.abc import Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from tdrl_suite.agents import core, workers
+from tdrl_suite.agents.npg import acting, networks as networks_lib
+
+
+def record_demonstrations(
+    environment_factory: workers.EnvironmentFactory,
+    expert_factory: Callable,
+    episode_seeds: Sequence[int],
+    conditioner_factory: Callable | None = None,
+) -> tuple[core.Demonstrations, list[core.Trajectory]]:
+    """Runs a scripted expert in the policy's observation format (conditioner included).
+
+    ``expert_factory(environment)`` returns an object with ``reset(timestep)`` and
+    ``__call__(timestep) -> action``, like ``tdrl_suite.models.demos.ScriptedPolicy``.
+    """
+    spec = workers.WorkerSpec(
+        environment_factory, acting.ScriptedActorFactory(expert_factory), conditioner_factory
+    )
+    source = core.StaticVariableSource({"policy": {}, "version": 0})
+    worker = workers.EpisodeWorker(spec, source)
+    trajectories = [worker.run_episode(seed) for seed in episode_seeds]
+    return core.Demonstrations.from_trajectories(trajectories), trajectories
+
+
+@functools.partial(jax.jit, static_argnums=(0, 5, 6, 7))
+def _clone(policy, params, observations, actions, key, epochs, batch_size, learning_rate):
+    optimizer = optax.adam(learning_rate)
+    num_batches = observations.shape[0] // batch_size
+
+    def loss_fn(params, x, y):
+        mean, _ = policy.apply(params, x)
+        return jnp.mean(jnp.sum((mean - y) ** 2, axis=-1))
+
+    def minibatch(carry, indices):
+        params, opt_state = carry
+        grads = jax.grad(loss_fn)(params, observations[indices], actions[indices])
+        updates, opt_state = optimizer.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), None
+
+    def epoch(carry, epoch_key):
+        order = jax.random.permutation(epoch_key, observations.shape[0])
+        order = order[: num_batches * batch_size].reshape(num_batches, batch_size)
+        return jax.lax.scan(minibatch, carry, order)[0], None
+
+    (cloned, _), _ = jax.lax.scan(
+        epoch, (params, optimizer.init(params)), jax.random.split(key, epochs)
+    )
+    return cloned, loss_fn(params, observations, actions), loss_fn(cloned, observations, actions)
+
+
+def behaviour_cloning(
+    networks: networks_lib.NPGNetworks,
+    policy_params,
+    demonstrations: core.Demonstrations,
+    *,
+    seed: int,
+    epochs: int = 5,
+    batch_size: int = 32,
+    learning_rate: float = 1e-3,
+):
+    """Fits the policy mean to the demonstrations (MSE, Adam); returns (params, metrics)."""
+    count = demonstrations.observations.shape[0]
+    if count < batch_size:
+        raise ValueError(f"{count} demonstration pairs, fewer than one batch of {batch_size}")
+    cloned, before, after = _clone(
+        networks.policy,
+        policy_params,
+        jnp.asarray(demonstrations.observations),
+        jnp.asarray(demonstrations.actions),
+        jax.random.PRNGKey(seed),
+        epochs,
+        batch_size,
+        learning_rate,
+    )
+    return cloned, {"bc_loss_before": float(before), "bc_loss_after": float(after)}

@@ -1,0 +1,86 @@
+"""DAPG: recorded demonstrations, behaviour cloning, and the decaying demo term."""
+
+import jax
+import numpy as np
+import pytest
+
+from tdrl_suite.agents import core, workers
+from tdrl_suite.agents.npg import (
+    NPGActorFactory, NPGBuilder, NPGConfig, policy_forward, record_demonstrations, train)
+
+from .test_learning import random_batch
+
+FACTORY = workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=2.0)
+
+
+class CartpoleExpert:
+    """A PD law on pole angle, its rate and cart position (~199.8 of 200 per episode)."""
+
+    def __init__(self, environment):
+        del environment
+
+    def reset(self, timestep):
+        del timestep
+
+    def __call__(self, timestep):
+        position, velocity = timestep.observation["position"], timestep.observation["velocity"]
+        return np.array([10 * position[2] + velocity[1] + position[0]])
+
+
+def test_recorded_demonstrations_are_in_policy_format():
+    demonstrations, trajectories = record_demonstrations(FACTORY, CartpoleExpert, [0, 1])
+    assert demonstrations.observations.shape == (400, 5)
+    assert demonstrations.actions.shape == (400, 1)
+    assert min(t.rewards.sum() for t in trajectories) > 195
+
+
+def _deterministic_return(learner, seeds):
+    source = core.StaticVariableSource(
+        {"policy": learner.get_variables(["policy"])[0], "version": 0}
+    )
+    worker = workers.EpisodeWorker(workers.WorkerSpec(FACTORY, NPGActorFactory(True)), source)
+    return np.mean([worker.run_episode(seed).rewards.sum() for seed in seeds])
+
+
+def test_behaviour_cloning_then_dapg_with_decaying_demo_weight():
+    demonstrations, _ = record_demonstrations(FACTORY, CartpoleExpert, range(100, 105))
+    config = NPGConfig(num_trajectories=10, max_episode_steps=200, bc_epochs=0)
+    builder = NPGBuilder(config)
+    learner = builder.make_learner(builder.make_networks(5, 1), 0, demonstrations)
+    metrics = learner.behaviour_clone(demonstrations, epochs=50, batch_size=32, learning_rate=1e-3)
+    assert metrics["bc_loss_after"] < 0.05 * metrics["bc_loss_before"], metrics
+    # Measured: random actions 119 +- 16 per episode; the cloned mean policy 199.9.
+    assert _deterministic_return(learner, [7, 8, 9]) > 190
+    learner, history = train(
+        FACTORY, config, num_iterations=2, seed=0, demonstrations=demonstrations
+    )
+    np.testing.assert_allclose([m["demo_weight"] for m in history], [0.1, 0.095])
+    with pytest.raises(ValueError, match="initialises a policy"):
+        learner.behaviour_clone(demonstrations, epochs=1, batch_size=32, learning_rate=1e-3)
+
+
+def test_demo_term_pulls_policy_towards_demonstrations():
+    rng = np.random.default_rng(0)
+    observations = rng.normal(size=(256, 4)).astype(np.float32)
+    demonstrations = core.Demonstrations(observations, np.tanh(observations[:, :2]) * 0.5)
+    batch = random_batch(None, np.random.default_rng(1))
+    likelihoods = []
+    for weight in (0.0, 1.0):
+        learner = NPGBuilder(
+            NPGConfig(max_episode_steps=20, demo_weight_initial=weight, bc_epochs=0)
+        )
+        learner = learner.make_learner(learner.make_networks(4, 2), 0, demonstrations)
+        learner.step(batch)
+        mean, _ = policy_forward(
+            jax.tree.map(np.asarray, learner.get_variables(["policy"])[0]), observations
+        )
+        likelihoods.append(-np.mean((mean - demonstrations.actions) ** 2))
+    # Measured: -0.143 without the demo term, -0.058 with it.
+    assert likelihoods[1] > likelihoods[0] + 0.03, likelihoods
+
+
+def test_demonstrations_must_match_policy_sizes():
+    bad = core.Demonstrations(np.zeros((64, 4), np.float32), np.zeros((64, 1), np.float32))
+    with pytest.raises(ValueError, match="sizes"):
+        train(FACTORY, NPGConfig(num_trajectories=1, max_episode_steps=200), num_iterations=1,
+              demonstrations=bad)
