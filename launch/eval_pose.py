@@ -125,6 +125,9 @@ def main(argv):
           f"{_parameter_count(prior.variables)} parameters, MLP "
           f"{_parameter_count(mlp_result.variables)} ({mlp_result.steps} steps, "
           f"{'converged' if mlp_result.converged else 'budget spent'})")
+    if "val_max_range_error" in prior.metadata:
+        print(f"transformer on its validation tuples (targets from the training grasps): worst "
+              f"joint {100 * prior.metadata['val_max_range_error']:.2f}% of range")
     print(_table(errors))
 
     output_dir = Path(_OUTPUT_DIR.value)

@@ -7,6 +7,7 @@ Tuples come from ``--tuples`` (``module:function``, called with a split name); a
 """
 
 import dataclasses
+import hashlib
 import shlex
 import sys
 
@@ -30,7 +31,7 @@ _FF_DIM = flags.DEFINE_integer("ff_dim", PoseTransformerConfig.ff_dim, "Feed-for
 
 def main(argv):
     del argv
-    tuples = train_pose.load_tuple_source(_TUPLES.value)("train")
+    tuples = train_pose.check_tuples(train_pose.load_tuple_source(_TUPLES.value)("train"))
     train_tuples, val_tuples = train_pose.split_validation(tuples, _VAL_FRACTION.value, _SEED.value)
     model_config = PoseTransformerConfig(num_heads=_NUM_HEADS.value, ff_dim=_FF_DIM.value,
                                          num_affordances=tuples[0].shape[1],
@@ -49,6 +50,8 @@ def main(argv):
         "command": shlex.join(["python", "-m", "launch.train_pose"] + sys.argv[1:]),
         "regenerate": prior.REGENERATE_COMMAND,
         "tuples": _TUPLES.value,
+        # Identifies the training tuples, so a checkpoint older than its grasp library shows.
+        "tuples_sha256": hashlib.sha256(b"".join(a.tobytes() for a in tuples)).hexdigest(),
         "num_train_tuples": len(train_tuples[0]),
         "num_val_tuples": len(val_tuples[0]),
         "train_config": dataclasses.asdict(train_config),

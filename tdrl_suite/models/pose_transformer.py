@@ -38,6 +38,7 @@ import numpy as np
 from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES, FINGER_JOINTS
 
 AFFORDANCE_DIM = 6
+AFFORDANCE_STD_FLOOR = np.array([0.01, 0.01, 0.01, 0.1, 0.1, 0.1])  # metres, radians
 NUM_FINGER_JOINTS = len(FINGER_JOINTS)
 
 
@@ -154,9 +155,13 @@ class PoseTransformer(nn.Module):
 
 
 def affordance_stats(affordances: np.ndarray) -> dict:
-    """Per-dimension mean / std of (n, M, 6) affordances, for the ``stats`` collection."""
+    """Per-dimension mean / std of (n, M, 6) affordances, for the ``stats`` collection.
+
+    The std is floored at 1 cm / 0.1 rad: the shipped grasp library's roll and pitch are
+    always 0, and a tiny std would turn any non-zero roll at inference into a huge input.
+    """
     flat = np.asarray(affordances, np.float64).reshape(-1, AFFORDANCE_DIM)
     return {
         "affordance_mean": jnp.asarray(flat.mean(0), jnp.float32),
-        "affordance_std": jnp.asarray(np.maximum(flat.std(0), 1e-6), jnp.float32),
+        "affordance_std": jnp.asarray(np.maximum(flat.std(0), AFFORDANCE_STD_FLOOR), jnp.float32),
     }

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tdrl_suite.models.pose_transformer import (
-    AttentionBlock, PoseTransformer, PoseTransformerConfig, token_attention)
+    AttentionBlock, PoseTransformer, PoseTransformerConfig, affordance_stats, token_attention)
 from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES
 
 CONFIG = PoseTransformerConfig(num_heads=4, ff_dim=32)
@@ -99,3 +99,12 @@ def test_masked_tokens_do_not_affect_the_pose(model_and_variables):
                                pose, atol=1e-5)
     # Masks are not a no-op: unmasked, the changed tokens change the pose.
     assert np.abs(np.asarray(apply(variables, affordances, poses) - pose)).max() > 1e-3
+
+
+def test_affordance_std_is_floored_for_constant_dimensions():
+    affordances = np.random.default_rng(9).normal(size=(100, 5, 6))
+    affordances[..., 3:5] = 0.0  # Roll and pitch never vary, as in the shipped library.
+    std = np.asarray(affordance_stats(affordances)["affordance_std"])
+    np.testing.assert_allclose(std[3:5], 0.1)
+    varying = [0, 1, 2, 5]
+    np.testing.assert_allclose(std[varying], affordances.reshape(-1, 6).std(0)[varying], rtol=1e-5)
