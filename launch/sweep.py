@@ -106,7 +106,9 @@ def make_grid(task_names, agent_names, num_seeds, sweep_dir, preset, overrides,
                 run_args = (f"--task={task}", f"--agent={agent}", f"--seed={seed}",
                             f"--preset={preset}", *(f"--{k}={v}" for k, v in sorted(values.items())))
                 name = f"{task.replace(':', '-')}_{agent}_{seed}"
-                cells.append(Cell(task, agent, seed, os.path.join(sweep_dir, name), run_args,
+                # Absolute: Ray runs cells from its own working directory.
+                workdir = os.path.abspath(os.path.join(sweep_dir, name))
+                cells.append(Cell(task, agent, seed, workdir, run_args,
                                   values["num_iterations"], eval_episodes))
     return cells
 
@@ -124,8 +126,12 @@ def run_grid(cells: list[Cell], backend: str, ray_address=None, cpus_per_run: in
     else:
         import ray
 
-        if not ray.is_initialized():
-            ray.init(address=ray_address, include_dashboard=False)
+        from tdrl_suite.agents.backends import ray_actors
+
+        if ray_address is not None:
+            ray.init(address=ray_address)
+        elif not ray.is_initialized():
+            ray_actors.init_local_ray()  # Its workers can import this checkout.
         remote = ray.remote(num_cpus=cpus_per_run)(run_cell)
         outcomes = ray.get([remote.remote(cell) for cell in todo])
     for workdir, status in outcomes:

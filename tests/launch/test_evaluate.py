@@ -7,29 +7,29 @@ import os
 import imageio.v3 as iio
 
 from launch import evaluation
-from tests.launch.conftest import FINAL_EVAL_EPISODES, TINY_OVERRIDES, launch
+from tests.launch.conftest import TINY_OVERRIDES, launch
 
 
 def test_evaluate_prints_eval_json_last_and_uses_held_out_seeds(tiny_run):
     workdir, _ = tiny_run
-    result = launch("evaluate", f"--workdir={workdir}", f"--episodes={FINAL_EVAL_EPISODES}", "--video")
+    result = launch("evaluate", f"--workdir={workdir}", "--video")  # The paper's 100 trials.
     assert result.returncode == 0, result.stderr[-3000:]
     printed = json.loads(result.stdout.strip().splitlines()[-1])
     assert set(printed) >= {"success_rate", "mean_return", "episodes"}
-    assert printed["episodes"] == FINAL_EVAL_EPISODES and printed["iteration"] == 2
+    assert printed["episodes"] == 100 and printed["iteration"] == 2
     assert printed["success_rate"] == 0.0  # Two updates of 4 episodes cannot relocate anything.
     with open(os.path.join(workdir, "eval.json")) as f:
         assert json.load(f) == printed
 
     with open(os.path.join(workdir, "eval_episodes.csv")) as f:
         episodes = list(csv.DictReader(f))
-    assert len(episodes) == FINAL_EVAL_EPISODES
+    assert len(episodes) == 100
     assert all(int(e["length"]) == TINY_OVERRIDES["horizon"] for e in episodes)
     mean_return = sum(float(e["episode_return"]) for e in episodes) / len(episodes)
     assert abs(mean_return - printed["mean_return"]) < 1e-9
     seeds = {int(e["seed"]) for e in episodes}
     training = evaluation.training_seeds(0, TINY_OVERRIDES["num_iterations"], TINY_OVERRIDES["num_episodes"])
-    assert len(seeds) == FINAL_EVAL_EPISODES and not seeds & training
+    assert len(seeds) == 100 and not seeds & training
 
     frames = iio.imread(os.path.join(workdir, "eval.mp4"))
     assert frames.shape == (1 + TINY_OVERRIDES["horizon"] // 4, 240, 320, 3)
