@@ -20,4 +20,9 @@ from tdrl_suite.agents.core import (
     flatten_observation,
     reseed_environment,
 )
-from tdrl_suite.agents.workers import EpisodeWorker, SuiteEnvironmentFactory, WorkerSpec
+from tdrl_suite.agents.workers import (
+    EpisodeWorker,
+    SuiteEnvironmentFactory,
+    TaskEnvironmentFactory,
+    WorkerSpec,
+)

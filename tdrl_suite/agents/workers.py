@@ -32,6 +32,24 @@ class SuiteEnvironmentFactory:
 
 
 @dataclasses.dataclass(frozen=True)
+class TaskEnvironmentFactory:
+    """Picklable ``seed -> environment`` for a tdrl_suite Relocate task.
+
+    Attributes:
+      name: one of ``tdrl_suite.tasks.ALL_TASKS``.
+      reward: 'dense', 'sparse' or 'pose' (T-DRL's Eq. 6; needs a pose conditioner).
+    """
+
+    name: str
+    reward: str = "dense"
+
+    def __call__(self, seed: int) -> dm_env.Environment:
+        from tdrl_suite import tasks
+
+        return tasks.load(self.name, seed=int(seed), reward=self.reward)
+
+
+@dataclasses.dataclass(frozen=True)
 class WorkerSpec:
     """What a worker needs to build its parts; every field must pickle (spawn, Ray).
 

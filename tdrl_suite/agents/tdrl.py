@@ -1,0 +1,103 @@
+"""The T-DRL actor's episode conditioner: first frame -> affordances -> pose prior -> target pose.
+
+At ``observe_first`` the actor (``npg.NPGActor`` with this conditioner) perceives the
+object in the first frame, queries the pose prior once with the M affordances and
+N - 1 reference poses drawn, seeded, from the object's training grasps, sets the
+episode's target pose on the task (reward 'pose', the paper's Eq. 6), and appends
+the pose to every observation of the episode. This is the only place where task,
+perception and prior meet (see DESIGN.md).
+"""
+
+import dataclasses
+
+import numpy as np
+from absl import logging
+
+from tdrl_suite.agents import core
+from tdrl_suite.tasks.joints import FINGER_JOINTS
+
+
+class PoseConditioner(core.EpisodeConditioner):
+    """Predicts and sets one natural finger pose per episode.
+
+    If perception fails (object out of view), the episode gets the mean of the
+    reference poses instead, and the trajectory's ``perceived`` extra says so.
+    """
+
+    feature_size = len(FINGER_JOINTS)
+
+    def __init__(self, environment, prior, training_poses: np.ndarray, camera=None):
+        from tdrl_suite import perception  # Renders with EGL: imported only for T-DRL.
+
+        self._perception = perception
+        self._environment = environment
+        self._prior = prior
+        self._camera = perception.PERCEPTION_CAMERA if camera is None else camera
+        self._num_affordances = prior.config.num_affordances
+        self._num_references = prior.config.num_reference_poses
+        self._training_poses = np.asarray(training_poses, np.float32)
+        if self._training_poses.ndim != 2 or self._training_poses.shape[1] != self.feature_size:
+            raise ValueError(
+                f"training poses must be (K, {self.feature_size}), got {self._training_poses.shape}"
+            )
+        if len(self._training_poses) < self._num_references:
+            raise ValueError(
+                f"{len(self._training_poses)} training grasps, fewer than the "
+                f"{self._num_references} reference poses the prior takes"
+            )
+
+    def __call__(self, timestep, rng):
+        del timestep  # The frame is rendered from the physics after the reset.
+        picks = rng.choice(len(self._training_poses), self._num_references, replace=False)
+        references = self._training_poses[picks]
+        try:
+            percept = self._perception.perceive(
+                self._environment.physics,
+                camera=self._camera,
+                num_affordances=self._num_affordances,
+                seed=rng,
+            )
+        except self._perception.PerceptionError as error:
+            logging.warning("perception failed, using the mean reference pose: %s", error)
+            affordances = np.full((self._num_affordances, 6), np.nan, np.float32)
+            pose = references.mean(axis=0)
+            perceived = False
+        else:
+            # Fewer grasps than M fit the object: repeat them, best first, to fill M tokens.
+            rows = np.arange(self._num_affordances) % len(percept.affordances)
+            affordances = np.asarray(percept.affordances, np.float32)[rows]
+            pose = np.asarray(self._prior(affordances, references), np.float32)
+            perceived = True
+        self._environment.task.set_target_pose(pose)
+        logging.debug("episode target pose %s", np.array2string(pose, precision=3))
+        extras = {
+            "target_pose": pose,
+            "affordances": affordances,
+            "reference_poses": references,
+            "perceived": np.array(perceived),
+        }
+        return pose, extras
+
+
+@dataclasses.dataclass(frozen=True)
+class PoseConditionerFactory:
+    """Picklable ``environment -> PoseConditioner``; loads the prior and library in the worker.
+
+    Attributes:
+      object_name: the prop whose grasp library gives the reference poses.
+      prior_path: pose-prior checkpoint; None for the shipped one.
+      library_path: grasp-library file; None for the shipped one.
+    """
+
+    object_name: str
+    prior_path: str | None = None
+    library_path: str | None = None
+
+    feature_size = len(FINGER_JOINTS)
+
+    def __call__(self, environment) -> PoseConditioner:
+        from tdrl_suite.models import PosePrior, grasps
+
+        library = grasps.load_library(self.object_name, self.library_path)
+        prior = PosePrior.load(self.prior_path)
+        return PoseConditioner(environment, prior, library.finger_poses[library.split == "train"])

@@ -1,0 +1,86 @@
+"""The T-DRL conditioner on a real Relocate task, real perception and a real (untrained) prior."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tdrl_suite.agents import core, tdrl, workers
+from tdrl_suite.agents.npg import NPGActorFactory, NPGConfig, networks as networks_lib, train
+from tdrl_suite.models import PosePrior, grasps, prior as prior_lib
+from tdrl_suite.models.pose_transformer import PoseTransformer, PoseTransformerConfig
+from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES
+
+ENVIRONMENT = workers.TaskEnvironmentFactory("relocate_apple", reward="pose")
+
+
+@pytest.fixture(scope="module")
+def conditioner_factory(tmp_path_factory):
+    """A checkpoint of an initialised pose transformer and a library of random grasps."""
+    directory = tmp_path_factory.mktemp("tdrl")
+    config = PoseTransformerConfig()
+    variables = jax.jit(PoseTransformer(config).init)(
+        jax.random.PRNGKey(0), jnp.zeros((1, 5, 6)), jnp.zeros((1, 4, 22))
+    )
+    prior_path = prior_lib.save_checkpoint(directory / "prior.msgpack", config, variables, {})
+    rng = np.random.default_rng(0)
+    low, high = FINGER_JOINT_RANGES[:, 0], FINGER_JOINT_RANGES[:, 1]
+    grasp_list = [
+        dict(finger_pose=rng.uniform(low, high), finger_commands=rng.uniform(low, high),
+             placement=np.zeros(8), affordance=np.zeros(6), object_affordance=np.zeros(6),
+             object_pose=np.zeros(4))
+        for _ in range(10)
+    ]
+    library_path = str(directory / "library.npz")
+    grasps.save_libraries({"apple": grasps.build_library("apple", grasp_list, seed=0)}, library_path)
+    return tdrl.PoseConditionerFactory("apple", str(prior_path), library_path)
+
+
+def _worker(conditioner_factory):
+    size = core.flat_observation_size(ENVIRONMENT(0).observation_spec()) + 22
+    nets = networks_lib.make_networks(size, 30)
+    params, _ = networks_lib.init_params(nets, jax.random.PRNGKey(0))
+    source = core.StaticVariableSource({"policy": params, "version": 0})
+    spec = workers.WorkerSpec(ENVIRONMENT, NPGActorFactory(), conditioner_factory)
+    return workers.EpisodeWorker(spec, source)
+
+
+def test_episode_target_pose_comes_from_perception_and_prior(conditioner_factory):
+    worker = _worker(conditioner_factory)
+    trajectory = worker.run_episode(5)
+    extras = trajectory.extras
+    assert extras["perceived"]
+    pose = extras["target_pose"]
+    np.testing.assert_array_equal(worker.environment.task.target_pose, pose)
+    np.testing.assert_array_equal(trajectory.observations[:, -22:], np.tile(pose, (201, 1)))
+    prior = PosePrior.load(conditioner_factory.prior_path)
+    np.testing.assert_allclose(prior(extras["affordances"], extras["reference_poses"]), pose, rtol=1e-5)
+    library = grasps.load_library("apple", conditioner_factory.library_path)
+    train_poses = library.finger_poses[library.split == "train"].astype(np.float32)
+    for reference in extras["reference_poses"]:
+        assert np.any(np.all(reference == train_poses, axis=1))
+    # The grasps lie on the apple: its position is the first observation's
+    # 'object_position' entry, found by the flattening rule (keys in sorted order).
+    spec = worker.environment.observation_spec()
+    start = sum(core.flat_observation_size(spec[key]) for key in sorted(spec) if key < "object_position")
+    object_position = trajectory.observations[0, start : start + 3]
+    assert np.all(np.linalg.norm(extras["affordances"][:, :3] - object_position, axis=1) < 0.1)
+    again = worker.run_episode(5)
+    np.testing.assert_array_equal(again.extras["target_pose"], pose)
+    assert not np.array_equal(worker.run_episode(6).extras["target_pose"], pose)
+
+
+def test_tdrl_iteration_runs_end_to_end(conditioner_factory):
+    config = NPGConfig(num_trajectories=2, max_episode_steps=200)
+    learner, history = train(
+        ENVIRONMENT, config, num_iterations=1, seed=0, conditioner_factory=conditioner_factory
+    )
+    assert learner.version == 1 and np.isfinite(history[0]["episode_return_mean"])
+    assert learner.get_variables(["policy"])[0]["params"]["hidden_0"]["kernel"].shape[0] == 82 + 22
+
+
+def test_conditioner_rejects_too_few_training_grasps(conditioner_factory):
+    environment = ENVIRONMENT(0)
+    prior = PosePrior.load(conditioner_factory.prior_path)
+    with pytest.raises(ValueError, match="fewer than the 4 reference poses"):
+        tdrl.PoseConditioner(environment, prior, np.zeros((3, 22)))
