@@ -151,17 +151,16 @@ def make_update(
     fvp_damping: float,
     cg_iterations: int,
     cg_residual_tolerance: float,
-    max_kl_factor: float,
     min_log_std: float,
     value_batch_size: int,
     value_epochs: int,
     observation_clip: float,
 ):
-    """Builds ``update(state, observations, actions, rewards, mask, terminated)``."""
+    """Builds the update: (state, batch arrays, demo arrays, demo_weight, max_kl) -> (state, metrics)."""
     policy, value = networks.policy, networks.value
 
     def policy_step(
-        policy_params, observations, actions, advantages, weights, demos, demo_weight
+        policy_params, observations, actions, advantages, weights, demos, demo_weight, max_kl
     ):
         total = jnp.sum(weights)
         old_mean, old_log_std = jax.lax.stop_gradient(policy.apply(policy_params, observations))
@@ -193,7 +192,7 @@ def make_update(
         kl = mean_kl(policy, policy_params, new_params, observations, weights)
         quadratic_kl = 0.5 * jnp.vdot(step, fvp(step) - fvp_damping * step)
         finite = jnp.all(jnp.isfinite(ravel_pytree(new_params)[0])) & jnp.isfinite(kl)
-        accepted = finite & (g_dot_x > 0) & (kl <= max_kl_factor * normalized_step_size)
+        accepted = finite & (g_dot_x > 0) & (kl <= max_kl)
         new_params = jax.tree.map(
             lambda new, old: jnp.where(accepted, new, old), new_params, policy_params
         )
@@ -270,8 +269,13 @@ def make_update(
         demo_observations,
         demo_actions,
         demo_weight,
+        max_kl,
     ):
-        """One iteration; demo arrays may have zero rows (plain NPG)."""
+        """One iteration; demo arrays may have zero rows (plain NPG).
+
+        ``demo_weight`` and ``max_kl`` (the rejection threshold) are traced, so
+        learners that differ only in them share one compilation.
+        """
         key, value_key = jax.random.split(state.key)
         features = networks_lib.value_features(observations, horizon, observation_clip)
         values = value.apply(state.value_params, features)
@@ -293,6 +297,7 @@ def make_update(
             flat_weights,
             (demo_observations, demo_actions),
             demo_weight,
+            max_kl,
         )
         targets = discounted_returns(rewards, mask, discount)
         value_params, value_opt_state, value_metrics = value_fit(
@@ -374,7 +379,6 @@ class NPGLearner(core.Learner):
             fvp_damping=fvp_damping,
             cg_iterations=cg_iterations,
             cg_residual_tolerance=cg_residual_tolerance,
-            max_kl_factor=max_kl_factor,
             min_log_std=min_log_std,
             value_batch_size=value_batch_size,
             value_epochs=value_epochs,
@@ -427,6 +431,7 @@ class NPGLearner(core.Learner):
             batch.terminated,
             *self._demonstrations,
             np.float32(demo_weight),
+            np.float32(self._max_kl),
         )
         metrics = {name: np.asarray(value).item() for name, value in metrics.items()}
         if not metrics["policy_accepted"]:
