@@ -49,6 +49,10 @@ def check_available(agent: str):
 
 def make_agent(config: RunConfig) -> AgentSetup:
     check_available(config.agent)
+    if config.reward == "pose":
+        raise UsageError(
+            f"--reward=pose needs a per-episode target pose, which agent {config.agent!r} does not "
+            "set; use --agent=tdrl, or --reward=sparse or dense")
     return AgentSetup(
         npg.NPGConfig(num_trajectories=config.num_episodes, max_episode_steps=config.horizon)
     )

@@ -15,32 +15,39 @@ from absl import app, flags
 from launch import config as config_lib
 from launch import experiment
 
+
+
 _TASK = flags.DEFINE_string(
-    "task", None, "A Relocate task (relocate_<object>) or a dm_control suite task as dmc:<domain>-<task>.")
+    "task", None,
+    "A Relocate task (relocate_<object>) or a dm_control suite task as dmc:<domain>-<task>.")
 _AGENT = flags.DEFINE_string("agent", "npg", f"One of {', '.join(config_lib.AGENTS)}.")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
 _PRESET = flags.DEFINE_string(
     "preset", "quick", "quick: a 2-core run of tens of minutes; paper: 5000 x 200 x 1000.")
-_NUM_ITERATIONS = flags.DEFINE_integer("num_iterations", None, "Policy updates in all.")
-_NUM_EPISODES = flags.DEFINE_integer("num_episodes", None, "Episodes per iteration.")
-_HORIZON = flags.DEFINE_integer("horizon", None, "Steps per episode.")
 _REWARD = flags.DEFINE_string(
     "reward", None, "Relocate reward override (dense, sparse, pose); default: the agent's "
     f"({', '.join(f'{a}: {r}' for a, r in config_lib.AGENT_REWARDS.items())}).")
 _NUM_ACTORS = flags.DEFINE_integer("num_actors", 1, "Episode workers.")
 _BACKEND = flags.DEFINE_string("backend", "local", f"One of {', '.join(config_lib.BACKENDS)}.")
 _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (default: start one).")
-_WORKDIR = flags.DEFINE_string("workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
-_EVAL_EVERY = flags.DEFINE_integer("eval_every", None, "Evaluate every this many iterations (0: never).")
-_EVAL_EPISODES = flags.DEFINE_integer("eval_episodes", None, "Episodes per evaluation.")
-_VIDEO_EVERY = flags.DEFINE_integer("video_every", None, "Write an MP4 every this many iterations (0: never).")
-_CHECKPOINT_EVERY = flags.DEFINE_integer("checkpoint_every", None, "Checkpoint every this many iterations.")
-_OVERWRITE = flags.DEFINE_boolean("overwrite", False, "Replace a run with a different config in --workdir.")
+_WORKDIR = flags.DEFINE_string(
+    "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
+_OVERWRITE = flags.DEFINE_boolean(
+    "overwrite", False, "Replace a run with a different config in --workdir.")
 
+_PRESET_FLAG_HELP = {
+    "num_iterations": "Policy updates in all.",
+    "num_episodes": "Episodes per iteration.",
+    "horizon": "Steps per episode.",
+    "eval_every": "Evaluate every this many iterations (0: never).",
+    "eval_episodes": "Episodes per evaluation.",
+    "video_every": "Write an MP4 every this many iterations (0: never).",
+    "checkpoint_every": "Checkpoint every this many iterations.",
+}
 _PRESET_FLAGS = {
-    "num_iterations": _NUM_ITERATIONS, "num_episodes": _NUM_EPISODES, "horizon": _HORIZON,
-    "eval_every": _EVAL_EVERY, "eval_episodes": _EVAL_EPISODES, "video_every": _VIDEO_EVERY,
-    "checkpoint_every": _CHECKPOINT_EVERY,
+    name: flags.DEFINE_integer(name, None, text + " Default: " + ", ".join(
+        f"{preset} {values[name]}" for preset, values in config_lib.PRESET_VALUES.items()))
+    for name, text in _PRESET_FLAG_HELP.items()
 }
 
 

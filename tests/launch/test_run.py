@@ -145,6 +145,7 @@ BAD_FLAGS = [
     (["--task=relocate_camera", "--num_actors=2"], "--backend=local runs one actor"),
     (["--task=relocate_camera", "--reward=shaped"], "unknown reward 'shaped'; valid rewards: dense"),
     (["--task=dmc:cartpole-balance", "--reward=dense"], "--reward does not apply to dm_control"),
+    (["--task=relocate_camera", "--reward=pose"], "--reward=pose needs a per-episode target pose"),
     (["--task=relocate_camera", "--preset=huge"], "unknown preset 'huge'; valid presets: quick, paper"),
 ]
 
