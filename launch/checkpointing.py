@@ -63,15 +63,21 @@ class CheckpointManager:
             shutil.rmtree(self.path(old), ignore_errors=True)
         return final
 
-    def restore_latest(self, learner) -> dict | None:
-        """Restores the newest checkpoint into ``learner``; returns its state, or None."""
+    def latest_state(self) -> dict | None:
+        """The newest checkpoint's ``state.json`` (no learner needed), or None."""
         iterations = self.iterations()
         if not iterations:
             return None
-        path = self.path(iterations[-1])
+        with open(os.path.join(self.path(iterations[-1]), STATE_FILE)) as f:
+            return json.load(f)
+
+    def restore_latest(self, learner) -> dict | None:
+        """Restores the newest checkpoint into ``learner``; returns its state, or None."""
+        state = self.latest_state()
+        if state is None:
+            return None
+        path = self.path(state["iteration"])
         learner.restore(os.path.join(path, LEARNER_FILE))
-        with open(os.path.join(path, STATE_FILE)) as f:
-            state = json.load(f)
         if learner.version != state["iteration"]:
             raise ValueError(
                 f"checkpoint {path} is inconsistent: learner version {learner.version}, "

@@ -78,17 +78,18 @@ def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
     prepare_workdir(workdir, run_config, setup.config_dict(), overwrite)
     log(f"{run_config.run_name()}: {run_config.num_iterations} iterations x "
         f"{run_config.num_episodes} episodes x {run_config.horizon} steps in {workdir}")
-    learner = build_learner(run_config, setup, factory)
     checkpoints = checkpointing.CheckpointManager(os.path.join(workdir, CHECKPOINT_DIR))
+    latest = checkpoints.latest_state()
+    if latest is not None and latest["iteration"] >= run_config.num_iterations:
+        log(f"{workdir} is complete: iteration {latest['iteration']} of {run_config.num_iterations}")
+        return latest
+    learner = build_learner(run_config, setup, factory)
     state = checkpoints.restore_latest(learner) or {
         "iteration": 0, "total_steps": 0, "wall_seconds": 0.0, "eval_success_rate": None}
     start = state["iteration"]
     if start:
         log(f"resumed {workdir} from the checkpoint of iteration {start}")
     remaining = run_config.num_iterations - start
-    if remaining <= 0:
-        log(f"{workdir} is complete: iteration {start} of {run_config.num_iterations}")
-        return state
     loop = _TrainingLoop(run_config, setup, factory, workdir, learner, checkpoints, state, log)
     try:
         npg.train(

@@ -64,14 +64,13 @@ def test_tiny_run_leaves_checkpoint_metrics_events_config_and_video(tiny_run):
     assert frames.std() > 10  # A rendered scene, not a blank image.
 
 
-def test_same_command_again_resumes_instead_of_restarting(tiny_run):
+def test_same_command_on_a_finished_run_finds_it_complete_and_trains_nothing(tiny_run):
     workdir, _ = tiny_run
     metrics_path = os.path.join(workdir, metrics.METRICS_FILE)
     with open(metrics_path) as f:
         before = f.read()
     result = launch("run", *tiny_run_args(), f"--workdir={workdir}")
     assert result.returncode == 0, result.stderr[-3000:]
-    assert "resumed" in result.stdout and "from the checkpoint of iteration 2" in result.stdout
     assert "is complete: iteration 2 of 2" in result.stdout
     assert "iter 1/" not in result.stdout
     with open(metrics_path) as f:
