@@ -142,7 +142,8 @@ def main(argv):
              sum(pool.map(_raw_worker, [(name, 2000)] * 2)))
             for _ in range(repeats)
         ]
-    print(f"raw physics, 2 processes / 1: {np.median([two / one for one, two in raw_pairs]):.2f}")
+    raw_scaling = np.median([two / one for one, two in raw_pairs])
+    print(f"raw physics, 2 processes / 1: {raw_scaling:.2f}")
     seeds = core.episode_seeds(0, 0, 8)
     with backends.make_sampler("multiprocess", spec, num_workers=1) as single, \
             backends.make_sampler("multiprocess", spec, num_workers=2) as double:
@@ -158,7 +159,7 @@ def main(argv):
             lambda: timed(double), lambda: timed(single), repeats)
     rates = {1: len(seeds) * horizon / one_time, 2: len(seeds) * horizon / two_time}
     print(f"multiprocess backend: 1 process {rates[1]:.0f} steps/s, 2 processes {rates[2]:.0f} "
-          f"steps/s, ratio {speedup:.2f}")
+          f"steps/s, ratio {speedup:.2f} ({speedup / raw_scaling:.2f} of raw physics' scaling)")
 
     # 4. Learner update against sampling, for a batch of batch_steps.
     batch_seeds = core.episode_seeds(0, 0, config.num_trajectories)

@@ -64,9 +64,9 @@ class NPGActor(core.EpisodicActor):
     def _policy_observation(self, observation):
         if observation is self._last_observation:
             return self._last_policy_observation
-        policy_observation = np.concatenate(
-            [core.flatten_observation(observation), self._features]
-        )
+        policy_observation = core.flatten_observation(observation)
+        if self._features.size:
+            policy_observation = np.concatenate([policy_observation, self._features])
         self._last_observation = observation
         self._last_policy_observation = policy_observation
         return policy_observation
