@@ -1,26 +1,23 @@
-"""Agent names to what the run loop needs: the agent config and its per-episode hook.
+"""Agent names to what the run loop needs: the learner config, episode hook and demos.
 
-Every agent here trains with the NPG learner; they differ in reward (see
-``config.AGENT_REWARDS``), the episode conditioner (T-DRL's predicted pose) and
-demonstrations (DAPG). Only ``npg`` is available until ``tdrl_suite.agents``
-provides the T-DRL conditioner and the DAPG learner (issue 6).
+Every agent trains with the NPG learner; they differ in reward (see
+``config.AGENT_REWARDS``), in the episode conditioner (T-DRL's predicted finger
+pose, appended to the observation and set as the task's target) and in
+demonstrations (DAPG: behaviour cloning, then the demo-augmented gradient).
 """
 
 import dataclasses
 import json
+import os
+import tempfile
 from collections.abc import Callable
 
+import numpy as np
+
 from launch.config import RunConfig, UsageError
-from tdrl_suite.agents import npg
+from tdrl_suite.agents import Demonstrations, npg
 
-_UNAVAILABLE = {
-    "tdrl": "tdrl_suite.agents exposes no T-DRL episode conditioner (perception + pose prior) yet",
-    "tdrl_dapg": "tdrl_suite.agents exposes no T-DRL conditioner or DAPG learner yet",
-}
-
-
-class AgentUnavailable(UsageError):
-    """The agent name is valid but its implementation has not landed."""
+DEMONSTRATION_STREAM = 0xDE30  # Separates demonstration seeds from training's (seed, iteration).
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,29 +27,63 @@ class AgentSetup:
     Attributes:
       npg_config: the learner's configuration.
       conditioner_factory: picklable ``environment -> EpisodeConditioner``, or None.
+      num_demonstrations: scripted demonstration episodes for DAPG (0: none).
     """
 
     npg_config: npg.NPGConfig
     conditioner_factory: Callable | None = None
+    num_demonstrations: int = 0
 
     def config_dict(self) -> dict:
         """The agent config as it reads back from JSON (tuples become lists)."""
-        return json.loads(json.dumps(dataclasses.asdict(self.npg_config)))
-
-
-def check_available(agent: str):
-    if agent in _UNAVAILABLE:
-        raise AgentUnavailable(
-            f"agent {agent!r} is not available yet: {_UNAVAILABLE[agent]}; --agent=npg works"
-        )
+        payload = dict(dataclasses.asdict(self.npg_config), num_demonstrations=self.num_demonstrations)
+        return json.loads(json.dumps(payload))
 
 
 def make_agent(config: RunConfig) -> AgentSetup:
-    check_available(config.agent)
-    if config.reward == "pose":
+    """The agent of ``config``."""
+    if config.agent != "npg" and config.is_dmc:
         raise UsageError(
-            f"--reward=pose needs a per-episode target pose, which agent {config.agent!r} does not "
-            "set; use --agent=tdrl, or --reward=sparse or dense")
-    return AgentSetup(
-        npg.NPGConfig(num_trajectories=config.num_episodes, max_episode_steps=config.horizon)
-    )
+            f"agent {config.agent!r} perceives a Relocate object; {config.task!r} has none "
+            "(use --agent=npg for dm_control tasks)")
+    if config.agent == "npg" and config.reward == "pose":
+        raise UsageError(
+            "--reward=pose needs a per-episode target pose, which agent 'npg' does not set; "
+            "use --agent=tdrl, or --reward=sparse or dense")
+    if config.num_demonstrations < 1 and config.agent == "tdrl_dapg":
+        raise UsageError(f"--num_demonstrations must be at least 1, got {config.num_demonstrations}")
+    npg_config = npg.NPGConfig(num_trajectories=config.num_episodes, max_episode_steps=config.horizon)
+    if config.agent == "npg":
+        return AgentSetup(npg_config)
+    from tdrl_suite.agents import tdrl
+
+    conditioner = tdrl.PoseConditionerFactory(config.task[len("relocate_"):])
+    demos = config.num_demonstrations if config.agent == "tdrl_dapg" else 0
+    return AgentSetup(npg_config, conditioner, demos)
+
+
+def demonstration_seeds(seed: int, count: int) -> list[int]:
+    return [int(s) for s in np.random.SeedSequence([seed, DEMONSTRATION_STREAM]).generate_state(count)]
+
+
+def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: int,
+                                  path: str) -> Demonstrations | None:
+    """The run's demonstrations: read from ``path``, or recorded by the scripted expert and saved.
+
+    Saving them lets a resumed run rebuild its DAPG learner without re-running the expert.
+    """
+    if not setup.num_demonstrations:
+        return None
+    if os.path.exists(path):
+        with np.load(path) as data:
+            return Demonstrations(data["observations"], data["actions"])
+    from tdrl_suite.models import demos
+
+    demonstrations, _ = npg.record_demonstrations(
+        environment_factory, demos.ScriptedPolicy,
+        demonstration_seeds(seed, setup.num_demonstrations), setup.conditioner_factory)
+    fd, temporary = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".npz")
+    with os.fdopen(fd, "wb") as f:
+        np.savez(f, observations=demonstrations.observations, actions=demonstrations.actions)
+    os.replace(temporary, path)
+    return demonstrations

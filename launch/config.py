@@ -58,6 +58,7 @@ class RunConfig:
       eval_episodes: episodes per evaluation.
       video_every: write an evaluation video every this many iterations (0: never).
       checkpoint_every: checkpoint every this many iterations (and always at the end).
+      num_demonstrations: scripted demonstration episodes of tdrl_dapg (hand_dapg: 25).
       preset: the preset that filled unset flags.
     """
 
@@ -75,6 +76,7 @@ class RunConfig:
     eval_episodes: int = 10
     video_every: int = 0
     checkpoint_every: int = 10
+    num_demonstrations: int = 25
     preset: str = "quick"
 
     def __post_init__(self):
@@ -87,7 +89,7 @@ class RunConfig:
         for name in ("num_iterations", "num_episodes", "horizon", "num_actors", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("seed", "eval_every", "eval_episodes", "video_every"):
+        for name in ("seed", "eval_every", "eval_episodes", "video_every", "num_demonstrations"):
             if getattr(self, name) < 0:
                 raise UsageError(f"--{name} must not be negative, got {getattr(self, name)}")
         if self.backend == "local" and self.num_actors != 1:

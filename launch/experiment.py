@@ -18,8 +18,10 @@ from tdrl_suite.agents import npg
 
 CHECKPOINT_DIR = "checkpoints"
 VIDEO_DIR = "videos"
+DEMONSTRATIONS_FILE = "demonstrations.npz"
 RUN_FILES = (config_lib.CONFIG_FILE, metrics.METRICS_FILE, metrics.TENSORBOARD_DIR,
-             CHECKPOINT_DIR, VIDEO_DIR, "eval.json", "eval_episodes.csv", "eval.mp4")
+             CHECKPOINT_DIR, VIDEO_DIR, DEMONSTRATIONS_FILE, "eval.json", "eval_episodes.csv",
+             "eval.mp4")
 TRAINING_EVALUATION_STREAM = 2**32 - 1  # launch.evaluate draws from streams 0, 1, ... (its --seed).
 
 
@@ -49,15 +51,22 @@ def prepare_workdir(workdir: str, run_config: config_lib.RunConfig, agent_config
     config_lib.save_config(workdir, run_config, agent_config)
 
 
-def build_learner(run_config: config_lib.RunConfig, setup: agents.AgentSetup, environment_factory):
-    """A freshly initialised learner for the run (restore a checkpoint into it to resume)."""
+def build_learner(run_config: config_lib.RunConfig, setup: agents.AgentSetup, environment_factory,
+                  demonstrations=None):
+    """A freshly initialised learner for the run (restore a checkpoint into it to resume).
+
+    With demonstrations it is a DAPG learner, behaviour-cloned at construction.
+    """
     builder = npg.NPGBuilder(setup.npg_config)
     sizes = npg.policy_sizes(environment_factory(run_config.seed), setup.conditioner_factory)
-    return builder.make_learner(builder.make_networks(*sizes), run_config.seed)
+    return builder.make_learner(builder.make_networks(*sizes), run_config.seed, demonstrations)
 
 
 def latest_learner(workdir: str):
-    """(run config, agent setup, environment factory, learner at its newest checkpoint)."""
+    """(run config, agent setup, environment factory, learner at its newest checkpoint).
+
+    The learner is built without demonstrations: acting needs only its parameters.
+    """
     run_config, _ = config_lib.load_config(workdir)
     setup = agents.make_agent(run_config)
     factory = environments.make_environment_factory(
@@ -83,7 +92,9 @@ def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
     if latest is not None and latest["iteration"] >= run_config.num_iterations:
         log(f"{workdir} is complete: iteration {latest['iteration']} of {run_config.num_iterations}")
         return latest
-    learner = build_learner(run_config, setup, factory)
+    demonstrations = agents.load_or_record_demonstrations(
+        setup, factory, run_config.seed, os.path.join(workdir, DEMONSTRATIONS_FILE))
+    learner = build_learner(run_config, setup, factory, demonstrations)
     state = checkpoints.restore_latest(learner) or {
         "iteration": 0, "total_steps": 0, "wall_seconds": 0.0, "eval_success_rate": None}
     start = state["iteration"]

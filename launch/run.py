@@ -32,6 +32,8 @@ _BACKEND = flags.DEFINE_string("backend", "local", f"One of {', '.join(config_li
 _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (default: start one).")
 _WORKDIR = flags.DEFINE_string(
     "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
+_NUM_DEMONSTRATIONS = flags.DEFINE_integer(
+    "num_demonstrations", 25, "Scripted demonstration episodes for --agent=tdrl_dapg.")
 _OVERWRITE = flags.DEFINE_boolean(
     "overwrite", False, "Replace a run with a different config in --workdir.")
 
@@ -70,7 +72,7 @@ def run_config_from_flags() -> config_lib.RunConfig:
     return config_lib.RunConfig(
         task=_TASK.value, agent=_AGENT.value, seed=_SEED.value, reward=reward,
         num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,
-        preset=_PRESET.value, **values)
+        num_demonstrations=_NUM_DEMONSTRATIONS.value, preset=_PRESET.value, **values)
 
 
 def main(argv):

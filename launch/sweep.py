@@ -90,7 +90,6 @@ def make_grid(task_names, agent_names, num_seeds, sweep_dir, preset, overrides,
         if agent not in config_lib.AGENTS:
             raise config_lib.UsageError(
                 f"unknown agent {agent!r}; valid agents: {', '.join(config_lib.AGENTS)}")
-        agents.check_available(agent)
     if num_seeds < 1:
         raise config_lib.UsageError(f"--seeds must be at least 1, got {num_seeds}")
     if eval_episodes < 1:
@@ -102,6 +101,9 @@ def make_grid(task_names, agent_names, num_seeds, sweep_dir, preset, overrides,
     cells = []
     for task in task_names:
         for agent in agent_names:
+            reward = None if task.startswith(config_lib.DMC_PREFIX) else config_lib.AGENT_REWARDS[agent]
+            agents.make_agent(config_lib.RunConfig(task=task, agent=agent, seed=0, reward=reward,
+                                                   preset=preset, **values))
             for seed in range(num_seeds):
                 run_args = (f"--task={task}", f"--agent={agent}", f"--seed={seed}",
                             f"--preset={preset}", *(f"--{k}={v}" for k, v in sorted(values.items())))

@@ -45,7 +45,8 @@ def test_sweep_resumes_the_grid_and_report_builds_table1_from_two_runs(sweep_dir
 def test_sweep_refuses_unknown_names_before_running_anything(tmp_path):
     for args, message in [(["--tasks=relocate_mug"], "unknown task 'relocate_mug'"),
                           (["--agents=npg,ppo"], "unknown agent 'ppo'"),
-                          (["--agents=tdrl"], "agent 'tdrl' is not available yet")]:
+                          (["--tasks=dmc:cartpole-balance", "--agents=tdrl_dapg"],
+                           "agent 'tdrl_dapg' perceives a Relocate object")]:
         result = launch("sweep", *args, f"--sweep_dir={tmp_path / 'sweep'}")
         assert result.returncode == 2 and message in result.stderr, result.stderr
     assert not os.path.exists(tmp_path / "sweep")

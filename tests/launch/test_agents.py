@@ -1,0 +1,30 @@
+"""The T-DRL agents through launch.run: perception, pose prior, pose reward, DAPG demonstrations."""
+
+import json
+import os
+
+import numpy as np
+
+from launch import config as config_lib, metrics
+from tests.launch.conftest import launch
+
+ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--num_demonstrations=2", "--num_iterations=1",
+        "--num_episodes=2", "--horizon=20", "--eval_every=1", "--eval_episodes=1", "--video_every=0"]
+
+
+def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_path):
+    workdir = str(tmp_path / "run")
+    result = launch("run", *ARGS, f"--workdir={workdir}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_config, agent_config = config_lib.load_config(workdir)
+    assert run_config.reward == "pose" and agent_config["num_demonstrations"] == 2
+    with np.load(os.path.join(workdir, "demonstrations.npz")) as demos:
+        # Two scripted episodes of 20 steps; observations carry the 22 predicted pose angles.
+        assert demos["observations"].shape[0] == 40 and demos["actions"].shape == (40, 30)
+        assert np.all(np.isfinite(demos["observations"][:, -22:]))
+    (row,) = metrics.read_metrics(os.path.join(workdir, metrics.METRICS_FILE))
+    assert np.isfinite(row["episode_return_mean"]) and row["eval_success_rate"] == 0.0
+
+    evaluated = launch("evaluate", f"--workdir={workdir}", "--episodes=2")
+    assert evaluated.returncode == 0, evaluated.stderr[-3000:]
+    assert json.loads(evaluated.stdout.strip().splitlines()[-1])["episodes"] == 2
