@@ -1,1 +1,2 @@
 from tdrl_suite.models.prior import PosePrior
+from tdrl_suite.models import demos, grasps, pose_dataset

@@ -1,0 +1,202 @@
+"""Scripted demonstrations of every Relocate task.
+
+`ScriptedPolicy(env)` approaches the object from above, pre-shapes the hand, closes
+the fingers, lifts, carries the object to the target and holds it there. It is
+*privileged*: it reads the object's ground-truth pose and the target from the
+physics (no perception), so it proves the tasks are solvable and produces state-action
+trajectories for demo-augmented training and behaviour cloning.
+
+    env = tdrl_suite.tasks.load("relocate_banana", seed=0)
+    policy = ScriptedPolicy(env)
+    timestep = env.reset(); policy.reset(timestep)
+    while not timestep.last():
+        timestep = env.step(policy(timestep))
+
+`collect(task_name, num_episodes, seed)` runs the policy and returns `Demonstrations`;
+`Demonstrations.save(path)` / `load(path)` use one npz format (see `Demonstrations`).
+"""
+
+import dataclasses
+import os
+import tempfile
+
+import numpy as np
+
+from tdrl_suite import tasks
+from tdrl_suite.models import grasps
+
+SCHEMA_VERSION = 1
+# Phase boundaries in control steps (0.01 s each): approach to a point above the grasp,
+# descend, settle (the arm lags its targets by ~10 steps), close the fingers, carry to
+# the target, then hold until the episode ends (> 25 steps at the target succeed).
+APPROACH_END, DESCEND_END, SETTLE_END, CLOSE_END, CARRY_END = 35, 55, 65, 90, 140
+HOVER_HEIGHT = 0.12  # Height above the grasp point at the end of the approach (m).
+def _smooth(fraction: float) -> float:
+    """Minimum-jerk interpolation weight for `fraction` of a segment (clipped to [0, 1])."""
+    s = float(np.clip(fraction, 0.0, 1.0))
+    return s ** 3 * (10 - 15 * s + 6 * s ** 2)
+
+
+def object_long_axis_angle(physics, prop) -> float:
+    """World yaw of the prop's long axis (its local x for round props)."""
+    axis = prop.spec.long_axis or (1.0, 0.0, 0.0)
+    world_axis = physics.bind(prop.body).xmat.reshape(3, 3) @ np.asarray(axis, float)
+    return float(np.arctan2(world_axis[1], world_axis[0]))
+
+
+class ScriptedPolicy:
+    """Privileged pick-and-place controller for a `tdrl_suite.tasks` Relocate env."""
+
+    def __init__(self, env, closed_pose=grasps.POWER_GRASP):
+        self._env = env
+        self._task = env.task
+        self._closed_pose = np.asarray(closed_pose, float)
+        physics = env.physics
+        self._ik = grasps.ArmIK(physics, self._task.hand)
+        ranges = physics.bind(self._task.hand.actuators).ctrlrange.copy()
+        self._ctrl_mid, self._ctrl_half_range = ranges.mean(axis=1), (ranges[:, 1] - ranges[:, 0]) / 2
+        self._step = None
+
+    def reset(self, timestep):
+        """Plans this episode's grasp from the object's pose after `env.reset()`."""
+        del timestep
+        physics = self._env.physics
+        axis_yaw = object_long_axis_angle(physics, self._task.prop)
+        self.top_grasp, self._yaw = grasps.choose_top_grasp(self._task.object_name, axis_yaw)
+        self._grasp_point = (self._task.object_position(physics)
+                             + grasps.grasp_site_offset(self.top_grasp, axis_yaw, self._yaw))
+        self._start = self._task.palm_position(physics)
+        self._target = self._task.target_position(physics)
+        self._carry_offset = None
+        self._current_yaw = 0.0
+        self._joint_targets = np.zeros(grasps.NUM_PLACEMENT_JOINTS)
+        self._step = 0
+
+    def _palm_and_fingers(self, physics):
+        """Desired grasp-site position and finger pose at the current step."""
+        t = self._step
+        hover = self._grasp_point + np.array([0.0, 0.0, HOVER_HEIGHT])
+        if t < APPROACH_END:
+            s = _smooth((t + 1) / APPROACH_END)
+            self._current_yaw = s * self._yaw
+            return self._start + s * (hover - self._start), grasps.PRESHAPE
+        if t < DESCEND_END:
+            s = _smooth((t - APPROACH_END + 1) / (DESCEND_END - APPROACH_END))
+            return hover + s * (self._grasp_point - hover), grasps.PRESHAPE
+        if t < SETTLE_END:
+            return self._grasp_point, grasps.PRESHAPE
+        if t < CLOSE_END:
+            s = min(1.0, (t - SETTLE_END + 1) / (CLOSE_END - SETTLE_END - 5))
+            return self._grasp_point, grasps.PRESHAPE + s * (self._closed_pose - grasps.PRESHAPE)
+        if self._carry_offset is None:
+            # Carry the object (not the palm) to the target: keep the offset it has now.
+            self._carry_offset = self._task.palm_position(physics) - self._task.object_position(physics)
+        s = _smooth((t - CLOSE_END + 1) / (CARRY_END - CLOSE_END))
+        # The hand turns back to yaw 0 on the way, where the arm reaches furthest; the
+        # held object's offset from the palm turns with it.
+        self._current_yaw = (1 - s) * self._yaw
+        goal = self._target + grasps.yaw_matrix(self._current_yaw - self._yaw) @ self._carry_offset
+        return self._grasp_point + s * (goal - self._grasp_point), self._closed_pose
+
+    def __call__(self, timestep) -> np.ndarray:
+        """The action (30,) in [-1, 1] for the current step."""
+        del timestep
+        if self._step is None:
+            raise RuntimeError("call policy.reset(timestep) after env.reset() first")
+        physics = self._env.physics
+        palm, fingers = self._palm_and_fingers(physics)
+        previous = self._joint_targets
+        self._joint_targets = self._ik.solve(palm, self._current_yaw, previous)
+        velocities = (self._joint_targets[:6] - previous[:6]) / tasks.relocate.CONTROL_TIMESTEP
+        ctrl = np.concatenate([grasps.arm_control(physics, self._task.hand, self._joint_targets[:6],
+                                                  velocities),
+                               self._joint_targets[6:], fingers])
+        self._step += 1
+        return np.clip((ctrl - self._ctrl_mid) / self._ctrl_half_range, -1.0, 1.0)
+
+
+# ------------------------------------------------------------------ trajectories
+@dataclasses.dataclass(frozen=True)
+class Demonstrations:
+    """Scripted episodes of one task, as equal-length arrays (E episodes, T steps).
+
+    Attributes:
+      task_name: the task, e.g. 'relocate_apple'.
+      seed: the `tasks.load` seed; episode k is the k-th reset of that environment.
+      observations: {name: (E, T + 1, ...)} the task observables, first observation
+        included (every observable of the default task).
+      actions: (E, T, 30) actions in [-1, 1], `joints.ACTUATED_JOINTS` order.
+      rewards: (E, T) the task's rewards.
+      success: (E,) the task's own `episode_success`.
+
+    File format (`save` / `load`): one npz with `schema_version`, `task_name`, `seed`,
+    `actions`, `rewards`, `success` and `observations/<name>` per observable, written
+    to a temporary file in the same folder and renamed over `path` (atomic).
+    """
+
+    task_name: str
+    seed: int
+    observations: dict
+    actions: np.ndarray
+    rewards: np.ndarray
+    success: np.ndarray
+
+    def save(self, path) -> None:
+        arrays = dict(schema_version=np.array(SCHEMA_VERSION), task_name=np.array(self.task_name),
+                      seed=np.array(self.seed), actions=self.actions, rewards=self.rewards,
+                      success=self.success)
+        arrays.update({f"observations/{name}": value for name, value in self.observations.items()})
+        directory = os.path.dirname(os.path.abspath(path))
+        handle, temporary = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
+        try:
+            with os.fdopen(handle, "wb") as file:
+                np.savez_compressed(file, **arrays)
+            os.chmod(temporary, 0o644)
+            os.replace(temporary, path)
+        except BaseException:
+            os.unlink(temporary)
+            raise
+
+    @classmethod
+    def load(cls, path) -> "Demonstrations":
+        with np.load(path, allow_pickle=False) as data:
+            missing = sorted({"schema_version", "task_name", "seed", "actions", "rewards", "success"}
+                             - set(data.files))
+            if missing:
+                raise ValueError(f"{path} is not a demonstrations file: missing fields {missing}")
+            version = int(data["schema_version"])
+            if version != SCHEMA_VERSION:
+                raise ValueError(f"{path}: demonstrations schema {version}, this code reads {SCHEMA_VERSION}")
+            observations = {key.split("/", 1)[1]: data[key] for key in data.files
+                            if key.startswith("observations/")}
+            return cls(task_name=str(data["task_name"]), seed=int(data["seed"]),
+                       observations=observations, actions=data["actions"],
+                       rewards=data["rewards"], success=data["success"])
+
+
+def collect(task_name: str, num_episodes: int, seed: int) -> Demonstrations:
+    """Runs `ScriptedPolicy` for `num_episodes` episodes of `tasks.load(task_name, seed)`."""
+    if int(num_episodes) != num_episodes or num_episodes < 1:
+        raise ValueError(f"num_episodes must be a positive integer, got {num_episodes!r}")
+    env = tasks.load(task_name, seed=seed)  # Raises ValueError listing valid names.
+    policy = ScriptedPolicy(env)
+    observations, actions, rewards, success = [], [], [], []
+    for _ in range(num_episodes):
+        timestep = env.reset()
+        policy.reset(timestep)
+        episode_observations, episode_actions, episode_rewards = [timestep.observation], [], []
+        while not timestep.last():
+            action = policy(timestep)
+            timestep = env.step(action)
+            episode_actions.append(action)
+            episode_rewards.append(timestep.reward)
+            episode_observations.append(timestep.observation)
+        observations.append({name: np.stack([o[name] for o in episode_observations])
+                             for name in episode_observations[0]})
+        actions.append(np.stack(episode_actions))
+        rewards.append(np.array(episode_rewards, dtype=float))
+        success.append(env.task.episode_success())
+    return Demonstrations(
+        task_name=task_name, seed=seed,
+        observations={name: np.stack([o[name] for o in observations]) for name in observations[0]},
+        actions=np.stack(actions), rewards=np.stack(rewards), success=np.array(success))

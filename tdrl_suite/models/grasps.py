@@ -1,0 +1,523 @@
+"""Placing the ADROIT hand at a grasp, and the library of natural grasps per object.
+
+Hand placement (used by grasp synthesis and by the scripted demos):
+- `ArmIK` solves the 8 mount and wrist joints that put the grasp site at a position
+  with the palm facing down and a given yaw, on a private `MjData` (no effect on the
+  episode).
+- `arm_control` turns mount joint targets into the affine mount actuators' ctrl as a
+  stiff PD law with gravity compensation: the actuators' own stiffness (200 N/m) is too
+  soft to track a reach in time (measured: the palm lags ~10 steps and overshoots).
+
+Affordance convention: (x, y, z, roll, pitch, yaw), world frame, metres and radians;
+(x, y, z) is where the grasp site goes, (roll, pitch, yaw) the extrinsic x-y-z Euler
+angles of the grasp frame relative to the hand's initial (palm-down, fingers +y) frame,
+so a top grasp is (x, y, z, 0, 0, yaw) with yaw the hand's rotation about world z.
+"""
+
+import dataclasses
+import importlib.resources
+import os
+import tempfile
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from tdrl_suite.tasks import joints
+
+NUM_PLACEMENT_JOINTS = len(joints.ARM_JOINTS) + len(joints.WRIST_JOINTS)
+# Mount PD gains on top of gravity compensation (N/m or N m/rad, N s/m). Measured on
+# relocate_apple (20 seeds): kp 400 lags and fails 15/20, kp 1500 with kd 20 goes
+# unstable (ctrl is held for 5 substeps), kp 800 / kd 10 tracks and succeeds 20/20.
+ARM_KP, ARM_KD = 800.0, 10.0
+# Hand yaw the wrist (WRJ1) plus the mount's yaw (ARRy) reach over the workspace.
+YAW_RANGE = (-1.25, 0.9)
+_ROTATION_WEIGHT = 0.3  # metres per radian in the IK error: position comes first.
+_FINGER_INDEX = {name: index for index, name in enumerate(joints.FINGER_JOINTS)}
+
+
+def finger_pose(**angles) -> np.ndarray:
+    """A (22,) finger pose from `JOINT=angle` keywords; unnamed joints are 0."""
+    unknown = sorted(set(angles) - set(_FINGER_INDEX))
+    if unknown:
+        raise ValueError(f"unknown finger joints {unknown}; valid: {', '.join(joints.FINGER_JOINTS)}")
+    pose = np.zeros(len(joints.FINGER_JOINTS))
+    for name, angle in angles.items():
+        pose[_FINGER_INDEX[name]] = angle
+    return pose
+
+
+# Open hand with the thumb rotated under the palm, ready to oppose the fingers.
+PRESHAPE = finger_pose(THJ4=0.6, THJ3=0.3, THJ0=-0.2)
+# Power grasp: the four fingers curl (MCP, PIP, DIP) and the thumb opposes them.
+POWER_GRASP = finger_pose(
+    **{f"{finger}J{j}": angle for finger in ("FF", "MF", "RF", "LF")
+       for j, angle in ((2, 1.4), (1, 1.5), (0, 1.2))},
+    THJ4=0.9, THJ3=1.3, THJ2=0.2, THJ1=0.4, THJ0=-0.6)
+
+
+def yaw_matrix(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def feasible_yaw(axis_angle: float) -> float:
+    """The hand yaw closest to `axis_angle` modulo pi that the arm reaches.
+
+    A hand grasping across an elongated object may turn either way (pi symmetry).
+    """
+    candidates = axis_angle + np.pi * np.arange(-2, 3)
+    clipped = np.clip(candidates, *YAW_RANGE)
+    return float(clipped[np.argmin(np.abs(candidates - clipped))])
+
+
+class ArmIK:
+    """Damped least-squares IK of the grasp site over the 6 mount + 2 wrist joints."""
+
+    def __init__(self, physics, hand):
+        self._model = physics.model.ptr
+        self._data = mujoco.MjData(self._model)
+        bound = physics.bind(hand.joints[:NUM_PLACEMENT_JOINTS])
+        self._qpos_adr, self._dof_adr = bound.qposadr.copy(), bound.dofadr.copy()
+        self._range = bound.range.copy()
+        self._site = physics.bind(hand.grasp_site).element_id
+        mujoco.mj_kinematics(self._model, self._data)
+        self.initial_site_position = self._data.site_xpos[self._site].copy()
+        self._initial_rotation = self._data.site_xmat[self._site].reshape(3, 3).copy()
+
+    def solve(self, position, yaw=0.0, initial=None, iterations=50):
+        """Joint targets (8,) placing the grasp site at `position`, palm down, at `yaw`.
+
+        Joint limits are respected; an unreachable pose returns the closest one found.
+        """
+        data = self._data
+        q = np.zeros(NUM_PLACEMENT_JOINTS) if initial is None else np.array(initial, float)
+        target_rotation = yaw_matrix(yaw) @ self._initial_rotation
+        jac_pos, jac_rot = np.zeros((3, self._model.nv)), np.zeros((3, self._model.nv))
+        quat, rot_error = np.zeros(4), np.zeros(3)
+        for _ in range(iterations):
+            data.qpos[self._qpos_adr] = q
+            mujoco.mj_kinematics(self._model, data)
+            mujoco.mj_comPos(self._model, data)
+            pos_error = position - data.site_xpos[self._site]
+            mujoco.mju_mat2Quat(quat, (target_rotation @ data.site_xmat[self._site].reshape(3, 3).T).ravel())
+            mujoco.mju_quat2Vel(rot_error, quat, 1.0)
+            error = np.r_[pos_error, _ROTATION_WEIGHT * rot_error]
+            if np.linalg.norm(error) < 1e-5:
+                break
+            mujoco.mj_jacSite(self._model, data, jac_pos, jac_rot, self._site)
+            jac = np.r_[jac_pos[:, self._dof_adr], _ROTATION_WEIGHT * jac_rot[:, self._dof_adr]]
+            step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), error)
+            q = np.clip(q + step, self._range[:, 0], self._range[:, 1])
+        return q
+
+
+def arm_control(physics, hand, arm_targets, arm_velocities=None):
+    """Mount ctrl (6,) tracking `arm_targets` with PD + gravity compensation.
+
+    The mount actuators are affine (force = 500 u - 200 q): u is chosen so the force
+    equals kp (q* - q) + kd (q'* - q') + d q'* + qfrc_bias, where d is the joints'
+    damping (20): the velocity feed-forward removes the lag a moving target has
+    under damping (measured: ~4 cm at the end of a reach without it).
+    """
+    arm = physics.bind(hand.joints[:len(joints.ARM_JOINTS)])
+    actuators = physics.bind(hand.actuators[:len(joints.ARM_JOINTS)])
+    gain, bias_gain = actuators.gainprm[:, 0], -actuators.biasprm[:, 1]
+    velocities = np.zeros(len(arm.qpos)) if arm_velocities is None else np.asarray(arm_velocities)
+    damping = physics.model.dof_damping[arm.dofadr]
+    force = (ARM_KP * (np.asarray(arm_targets) - arm.qpos) + ARM_KD * (velocities - arm.qvel)
+             + damping * velocities + physics.data.qfrc_bias[arm.dofadr])
+    return (force + bias_gain * arm.qpos) / gain
+
+
+def wrist_control(physics, hand, wrist_targets):
+    """Wrist ctrl (2,) that holds `wrist_targets` against gravity.
+
+    The wrist servos are soft (kp 10): uncompensated, WRJ0 sags ~0.24 rad (3 cm at
+    the grasp site) with the palm facing down, so the command leads by bias / kp.
+    """
+    wrist = hand.joints[len(joints.ARM_JOINTS):NUM_PLACEMENT_JOINTS]
+    kp = physics.bind(hand.actuators[len(joints.ARM_JOINTS):NUM_PLACEMENT_JOINTS]).gainprm[:, 0]
+    return np.asarray(wrist_targets) + physics.data.qfrc_bias[physics.bind(wrist).dofadr] / kp
+
+
+# ------------------------------------------------------------------ grasp synthesis
+LIBRARY_SCHEMA_VERSION = 1
+LIBRARY_FILE = "grasp_library.npz"
+REGENERATE_COMMAND = "python -m launch.make_grasps"
+GRASPS_PER_OBJECT, TEST_GRASPS_PER_OBJECT = 10, 2
+_FINGER_GROUPS = ("FF", "MF", "RF", "LF", "TH")
+_BODY_PREFIXES = {"FF": "ff", "MF": "mf", "RF": "rf", "LF": "lf", "TH": "th"}
+# Synthesis places the object here (x, y on the table) with a yaw chosen per grasp.
+_OBJECT_XY = (0.0, 0.05)
+_CLOSE_STEPS, _SQUEEZE = 30, 1.0  # Closing budget (steps); extra flexion after contact (rad).
+_LIFT, _LIFT_STEPS, _SHAKE_STEPS = 0.15, 30, 60
+_SHAKE_AMPLITUDE, _SHAKE_HZ = 0.03, 2.0  # m, Hz: +-3 cm in x and y at 2 Hz after the lift.
+
+
+class TopGrasp(NamedTuple):
+    """A top grasp in the object's frame.
+
+    Attributes:
+      yaw_offset: hand yaw minus the long axis' yaw (0: the fingers wrap across the
+        long axis; pi/2: across the short side; None: any yaw, as for a sphere, so
+        the hand keeps yaw 0). The hand may also turn by pi.
+      along: grasp-site offset from the centre of mass along the long axis (m).
+      height: grasp-site height above the centre of mass (m).
+      forward: grasp-site offset along the hand's finger direction (m).
+      lateral: grasp-site offset along the hand's thumb-to-little-finger axis (m).
+    """
+
+    yaw_offset: float
+    along: float
+    height: float
+    forward: float
+    lateral: float = 0.0
+
+
+# Top grasps that held in the lift-and-shake test (measured with the hand placed
+# directly, power synergy, hand yaws -0.4 / 0 / 0.4, object turned by 0 and pi: 6 of 6
+# each, and the lateral offsets 1.5 cm either side held too unless noted). Higher grasp
+# sites fail: the curling fingers push the object out before the thumb arrives.
+TOP_GRASPS = {
+    "apple": (TopGrasp(None, 0.0, -0.005, 0.0),),
+    "banana": (TopGrasp(0.0, 0.0, 0.0, -0.03), TopGrasp(np.pi / 2, 0.0, -0.005, 0.015, 0.015)),
+    "light_bulb": (TopGrasp(0.0, 0.0, 0.0, -0.015), TopGrasp(np.pi / 2, 0.0, 0.0, 0.0, 0.01)),
+    # Camera: 5 of 6 (lateral 0), 6 of 6 (lateral 1.5 cm) but 1 of 6 at 0: narrow.
+    "camera": (TopGrasp(0.0, 0.0, -0.005, 0.0), TopGrasp(np.pi / 2, 0.0, 0.005, 0.0, 0.015)),
+    # Hammer: 3 of 6, with the head on one side only; the 2.4 cm handle lies flat.
+    "hammer": (TopGrasp(0.0, 0.0, 0.015, -0.03, -0.03),),
+    "bottle": (TopGrasp(0.0, 0.0, -0.01, 0.0, -0.015),),
+}
+# Synthesis perturbs a top grasp by up to these (m, m, m, rad) for diversity. Measured
+# on the bottle (16 attempts each, one perturbation at a time): +-2 cm along the axis
+# holds 7/16, +-1 cm forward 10/16, +-0.15 rad yaw 8/16, none 16/16; these keep most.
+_PERTURBATION = dict(along=0.01, height=0.004, forward=0.005, yaw=0.06)
+
+
+def grasp_site_offset(grasp: TopGrasp, axis_yaw: float, hand_yaw: float) -> np.ndarray:
+    """World offset of the grasp site from the centre of mass for `grasp`."""
+    return (yaw_matrix(axis_yaw) @ np.array([grasp.along, 0.0, 0.0])
+            + yaw_matrix(hand_yaw) @ np.array([grasp.lateral, grasp.forward, grasp.height]))
+
+
+def choose_top_grasp(object_name: str, axis_yaw: float):
+    """(grasp, hand yaw) of the object's top grasps that the arm reaches best.
+
+    The hand yaw is the grasp's yaw relative to the long axis plus a multiple of pi,
+    clipped to `YAW_RANGE`; the grasp with the smallest clipping wins.
+    """
+    best = None
+    for grasp in TOP_GRASPS[object_name]:
+        if grasp.yaw_offset is None:
+            return grasp, 0.0
+        yaw = feasible_yaw(axis_yaw + grasp.yaw_offset)
+        misalignment = abs(np.angle(np.exp(2j * (yaw - axis_yaw - grasp.yaw_offset)))) / 2
+        if best is None or misalignment < best[2]:
+            best = (grasp, yaw, misalignment)
+    return best[0], best[1]
+
+
+def _finger_group_masks():
+    """(5, 22) masks: which finger joints belong to FF, MF, RF, LF and the thumb."""
+    return np.array([[name.startswith(group) for name in joints.FINGER_JOINTS] for group in _FINGER_GROUPS])
+
+
+class _Contacts:
+    """Which finger groups touch the prop, from the current contact list."""
+
+    def __init__(self, physics, hand, prop):
+        model = physics.model
+        hand_bodies = {b.full_identifier: physics.bind(b).element_id for b in hand.mjcf_model.find_all("body")}
+        self._group_of_body = {}
+        for name, body_id in hand_bodies.items():
+            short = name.split("/")[-1]
+            for index, group in enumerate(_FINGER_GROUPS):
+                if short.startswith(_BODY_PREFIXES[group]):
+                    self._group_of_body[body_id] = index
+        self._prop_geoms = {physics.bind(g).element_id for g in prop.geoms}
+        self._geom_body = model.geom_bodyid
+
+    def touching(self, physics) -> np.ndarray:
+        touching = np.zeros(len(_FINGER_GROUPS), bool)
+        contact = physics.data.contact
+        for mine, other in ((contact.geom1, contact.geom2), (contact.geom2, contact.geom1)):
+            for geom, other_geom in zip(mine, other):
+                group = self._group_of_body.get(int(self._geom_body[geom]))
+                if group is not None and int(other_geom) in self._prop_geoms:
+                    touching[group] = True
+        return touching
+
+
+def _place(env, object_position, object_yaw, placement):
+    """Resets `env`, puts the object at rest at the pose and the hand at `placement`."""
+    env.reset()
+    physics, task = env.physics, env.task
+    task.prop.set_pose(physics, position=object_position,
+                       quaternion=[np.cos(object_yaw / 2), 0, 0, np.sin(object_yaw / 2)])
+    task.prop.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
+    hand = physics.bind(task.hand.joints)
+    hand.qpos = np.r_[placement, PRESHAPE]
+    hand.qvel = 0.0
+    physics.forward()
+
+
+def _step(env, arm_targets, wrist_targets, finger_targets):
+    physics, task = env.physics, env.task
+    ctrl = np.r_[arm_control(physics, task.hand, arm_targets),
+                 wrist_control(physics, task.hand, wrist_targets), finger_targets]
+    ranges = physics.bind(task.hand.actuators).ctrlrange
+    mid, half = ranges.mean(axis=1), (ranges[:, 1] - ranges[:, 0]) / 2
+    env.step(np.clip((ctrl - mid) / half, -1.0, 1.0))
+
+
+def _lift_and_shake(env, placement, finger_targets) -> bool:
+    """Lifts 15 cm and shakes +-3 cm at 2 Hz; True if the object stays in the hand."""
+    physics, task = env.physics, env.task
+    rest_height = task.prop.spec.rest_height
+    arm = np.array(placement[:6], float)
+    vertical, sideways, forward = (joints.ARM_JOINTS.index(n) for n in ("ARTy", "ARTx", "ARTz"))
+    for t in range(_LIFT_STEPS + _SHAKE_STEPS):
+        targets = arm.copy()
+        targets[vertical] += _LIFT * min(1.0, (t + 1) / _LIFT_STEPS)
+        if t >= _LIFT_STEPS:
+            phase = 2 * np.pi * _SHAKE_HZ * (t - _LIFT_STEPS) * 0.01
+            targets[sideways] += _SHAKE_AMPLITUDE * np.sin(phase)
+            targets[forward] += _SHAKE_AMPLITUDE * np.sin(2 * phase)
+        _step(env, targets, placement[6:], finger_targets)
+    obj, palm = task.object_position(physics), task.palm_position(physics)
+    return bool(obj[2] > rest_height + 0.8 * _LIFT and np.linalg.norm(obj - palm) < 0.08)
+
+
+def replay_grasp(env, grasp: dict) -> bool:
+    """Replays a library grasp (hand at its placement, fingers ramp to its commands)
+    and returns whether the object survives the lift-and-shake test."""
+    _place(env, grasp["object_pose"][:3], grasp["object_pose"][3], grasp["placement"])
+    for t in range(_CLOSE_STEPS):
+        fraction = min(1.0, (t + 1) / (_CLOSE_STEPS - 10))
+        _step(env, grasp["placement"][:6], grasp["placement"][6:],
+              PRESHAPE + fraction * (grasp["finger_commands"] - PRESHAPE))
+    return _lift_and_shake(env, grasp["placement"], grasp["finger_commands"])
+
+
+def _sample_candidate(object_name, prop_spec, rng):
+    """A perturbed top grasp, object pose and synergy weights for one attempt."""
+    options = TOP_GRASPS[object_name]
+    grasp = options[rng.integers(len(options))]
+    noise = lambda key: rng.uniform(-1.0, 1.0) * _PERTURBATION[key]  # noqa: E731
+    grasp = grasp._replace(along=grasp.along + noise("along"), height=grasp.height + noise("height"),
+                           forward=grasp.forward + noise("forward"))
+    hand_yaw = rng.uniform(-0.6, 0.6)
+    axis_yaw = hand_yaw - (grasp.yaw_offset or 0.0) + noise("yaw")
+    object_position = np.array([*_OBJECT_XY, prop_spec.rest_height])
+    offset = grasp_site_offset(grasp, axis_yaw, hand_yaw)
+    # Eigengrasp weights: the power-grasp synergy scaled per finger, plus finger spread.
+    finger_weights = rng.uniform(0.85, 1.0, len(_FINGER_GROUPS))
+    spread = rng.uniform(-0.2, 0.2)
+    return object_position, axis_yaw, offset, hand_yaw, finger_weights, spread
+
+
+def _synergy_close(env, placement, finger_weights, spread, contacts):
+    """Closes along the power synergy; each finger stops (and squeezes) on contact.
+
+    Returns (finger angles at the end (22,), finger commands (22,)) or None when fewer
+    than two fingers (the thumb counts) touched the object.
+    """
+    masks = _finger_group_masks()
+    direction = (POWER_GRASP - PRESHAPE) * (finger_weights @ masks)
+    spread_pose = finger_pose(FFJ3=-spread, MFJ3=-spread / 3, RFJ3=spread / 3, LFJ3=spread)
+    amplitude = np.zeros(len(_FINGER_GROUPS))
+    stopped = np.zeros(len(_FINGER_GROUPS), bool)
+    commands = PRESHAPE
+    for _ in range(_CLOSE_STEPS):
+        touching = contacts.touching(env.physics)
+        newly = touching & ~stopped
+        amplitude[newly] = np.minimum(amplitude[newly] + _SQUEEZE, 1.0)
+        stopped |= touching
+        amplitude[~stopped] = np.minimum(amplitude[~stopped] + 1.0 / (_CLOSE_STEPS - 10), 1.0)
+        commands = PRESHAPE + spread_pose + direction * (amplitude @ masks)
+        _step(env, placement[:6], placement[6:], commands)
+    if stopped.sum() < 2:
+        return None
+    angles = env.physics.bind(env.task.hand.finger_joints).qpos.copy()
+    return angles, np.clip(commands, joints.FINGER_JOINT_RANGES[:, 0], joints.FINGER_JOINT_RANGES[:, 1])
+
+
+def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | None = None) -> list[dict]:
+    """Grasps of `object_name` that hold through the lift-and-shake test.
+
+    Stops after `num_attempts` attempts, or once `enough` grasps hold.
+
+    Each attempt samples a ground-truth top-grasp affordance on the object (perception
+    is not used, so every grasp is reproducible from the seed), places the pre-shaped
+    hand there, closes with the synergy controller until contact and keeps the grasp
+    if the object stays in the hand through the shake, also when replayed, and not
+    when replayed with the fingers left in the pre-shape.
+    """
+    from tdrl_suite import tasks  # Deferred: tasks imports are heavy and only needed here.
+
+    _check_object(object_name)
+    env = tasks.load(f"relocate_{object_name}", seed=seed)
+    env.reset()
+    task = env.task
+    ik = ArmIK(env.physics, task.hand)
+    contacts = _Contacts(env.physics, task.hand, task.prop)
+    rng = np.random.default_rng(seed)
+    kept = []
+    for _ in range(num_attempts):
+        if enough is not None and len(kept) >= enough:
+            break
+        object_position, object_yaw, offset, hand_yaw, weights, spread = _sample_candidate(
+            object_name, task.prop.spec, rng)
+        _place(env, object_position, object_yaw, np.zeros(NUM_PLACEMENT_JOINTS))
+        com = task.object_position(env.physics)  # The centre of mass, not the body frame.
+        site = com + offset
+        placement = ik.solve(site, hand_yaw)
+        _place(env, object_position, object_yaw, placement)
+        for _ in range(5):
+            _step(env, placement[:6], placement[6:], PRESHAPE)
+        if np.linalg.norm(task.object_position(env.physics) - com) > 0.01:
+            continue  # The pre-shaped hand overlaps the object here.
+        closed = _synergy_close(env, placement, weights, spread, contacts)
+        if closed is None or not _lift_and_shake(env, placement, closed[1]):
+            continue
+        grasp = dict(
+            finger_pose=closed[0], finger_commands=closed[1], placement=placement,
+            affordance=np.r_[site, 0.0, 0.0, hand_yaw],
+            object_pose=np.r_[object_position, object_yaw],
+            object_affordance=np.r_[yaw_matrix(-object_yaw) @ offset, 0.0, 0.0, hand_yaw - object_yaw])
+        # Keep only grasps that also hold when replayed from the library's own fields,
+        # and that the fingers make: some placements wedge the object (measured: 3 of
+        # 10 bottle grasps held with the hand left open).
+        if replay_grasp(env, grasp) and not replay_grasp(env, dict(grasp, finger_commands=PRESHAPE)):
+            kept.append(grasp)
+    return kept
+
+
+def select_diverse(grasps: list[dict], count: int, seed: int) -> list[dict]:
+    """`count` grasps by farthest-point sampling on finger pose and object-frame affordance."""
+    if len(grasps) < count:
+        raise ValueError(f"need {count} holding grasps to choose from, got {len(grasps)}")
+    features = np.array([np.r_[g["finger_pose"], 10.0 * g["object_affordance"][:3],
+                               g["object_affordance"][5]] for g in grasps])
+    features = (features - features.mean(0)) / (features.std(0) + 1e-6)
+    chosen = [int(np.random.default_rng(seed).integers(len(grasps)))]
+    distance = np.linalg.norm(features - features[chosen[0]], axis=1)
+    while len(chosen) < count:
+        chosen.append(int(np.argmax(distance)))
+        distance = np.minimum(distance, np.linalg.norm(features - features[chosen[-1]], axis=1))
+    return [grasps[i] for i in chosen]
+
+
+# -------------------------------------------------------------------- the library
+@dataclasses.dataclass(frozen=True)
+class GraspLibrary:
+    """The natural grasps of one object (N grasps, joint order `joint_names`).
+
+    Attributes:
+      object_name: the prop's name.
+      joint_names: the 22 finger joints, `joints.FINGER_JOINTS`.
+      finger_poses: (N, 22) finger angles when the hand holds the object (radians).
+      finger_commands: (N, 22) finger ctrl that produced and keeps the grasp (the
+        position actuators squeeze towards it, so it is flexed a little further).
+      placement_joint_names: the 8 mount and wrist joints of `placements`.
+      placements: (N, 8) mount + wrist joint angles of the grasp.
+      affordances: (N, 6) world-frame affordances (x, y, z, roll, pitch, yaw), see
+        the module docstring, at the grasp's object pose.
+      object_affordances: (N, 6) the same in the object frame (position relative to
+        the object's frame, yaw relative to the object's yaw).
+      object_poses: (N, 4) object x, y, z and yaw (it rests on the table).
+      split: (N,) 'train' or 'test'.
+    """
+
+    object_name: str
+    joint_names: tuple
+    finger_poses: np.ndarray
+    finger_commands: np.ndarray
+    placement_joint_names: tuple
+    placements: np.ndarray
+    affordances: np.ndarray
+    object_affordances: np.ndarray
+    object_poses: np.ndarray
+    split: np.ndarray
+
+    def grasp(self, index: int) -> dict:
+        """Grasp `index` as the dict `replay_grasp` takes."""
+        return dict(finger_pose=self.finger_poses[index], finger_commands=self.finger_commands[index],
+                    placement=self.placements[index], affordance=self.affordances[index],
+                    object_pose=self.object_poses[index])
+
+
+_ARRAY_FIELDS = ("finger_poses", "finger_commands", "placements", "affordances",
+                 "object_affordances", "object_poses", "split")
+_GRASP_KEYS = {"finger_poses": "finger_pose", "finger_commands": "finger_commands",
+               "placements": "placement", "affordances": "affordance",
+               "object_affordances": "object_affordance", "object_poses": "object_pose"}
+
+
+def build_library(object_name: str, grasps: list[dict], seed: int) -> GraspLibrary:
+    """A library from chosen grasps, with a seeded train/test split."""
+    split = np.full(len(grasps), "train")
+    split[np.random.default_rng(seed).permutation(len(grasps))[:TEST_GRASPS_PER_OBJECT]] = "test"
+    arrays = {field: np.array([g[key] for g in grasps]) for field, key in _GRASP_KEYS.items()}
+    return GraspLibrary(object_name=object_name, joint_names=joints.FINGER_JOINTS,
+                        placement_joint_names=joints.ARM_JOINTS + joints.WRIST_JOINTS,
+                        split=split, **arrays)
+
+
+def save_libraries(libraries: dict, path) -> None:
+    """Writes libraries {object: GraspLibrary} as one npz, atomically (temp + rename).
+
+    Keys: `schema_version`, `regenerate_command`, `joint_names`, `placement_joint_names`,
+    `object_names`, and `<object>/<field>` for each array field of `GraspLibrary`.
+    """
+    arrays = dict(schema_version=np.array(LIBRARY_SCHEMA_VERSION),
+                  regenerate_command=np.array(REGENERATE_COMMAND),
+                  joint_names=np.array(joints.FINGER_JOINTS),
+                  placement_joint_names=np.array(joints.ARM_JOINTS + joints.WRIST_JOINTS),
+                  object_names=np.array(list(libraries)))
+    for name, library in libraries.items():
+        for field in _ARRAY_FIELDS:
+            arrays[f"{name}/{field}"] = getattr(library, field)
+    _atomic_savez(path, arrays)
+
+
+def _atomic_savez(path, arrays):
+    directory = os.path.dirname(os.path.abspath(path))
+    handle, temporary = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
+    try:
+        with os.fdopen(handle, "wb") as file:
+            np.savez_compressed(file, **arrays)
+        os.chmod(temporary, 0o644)
+        os.replace(temporary, path)
+    except BaseException:
+        os.unlink(temporary)
+        raise
+
+
+def default_library_path():
+    return importlib.resources.files("tdrl_suite") / "data" / LIBRARY_FILE
+
+
+def load_library(object_name: str, path=None) -> GraspLibrary:
+    """The shipped (or `path`'s) grasp library of `object_name`."""
+    _check_object(object_name)
+    path = default_library_path() if path is None else path
+    with np.load(path, allow_pickle=False) as data:
+        version = int(data["schema_version"])
+        if version != LIBRARY_SCHEMA_VERSION:
+            raise ValueError(f"{path}: grasp library schema {version}, this code reads "
+                             f"{LIBRARY_SCHEMA_VERSION}; regenerate with `{REGENERATE_COMMAND}`")
+        if tuple(data["joint_names"]) != joints.FINGER_JOINTS:
+            raise ValueError(f"{path}: joint_names differ from joints.FINGER_JOINTS")
+        if object_name not in set(data["object_names"]):
+            raise ValueError(f"{path} has no grasps of {object_name!r}; it has {list(data['object_names'])}")
+        fields = {field: data[f"{object_name}/{field}"] for field in _ARRAY_FIELDS}
+    return GraspLibrary(object_name=object_name, joint_names=joints.FINGER_JOINTS,
+                        placement_joint_names=joints.ARM_JOINTS + joints.WRIST_JOINTS, **fields)
+
+
+def _check_object(object_name):
+    from tdrl_suite.tasks.props import OBJECT_NAMES
+    if object_name not in OBJECT_NAMES:
+        raise ValueError(f"unknown object {object_name!r}; valid objects: {', '.join(OBJECT_NAMES)}")
