@@ -11,7 +11,7 @@ import pytest
 
 from tdrl_suite.agents import backends, core, workers
 from tdrl_suite.agents.backends import local
-from tdrl_suite.agents.npg import NPGActorFactory, networks as networks_lib
+from tdrl_suite.agents.npg import NPGActorFactory, NPGConfig, networks as networks_lib, train
 
 SPEC = workers.WorkerSpec(
     workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=1.0), NPGActorFactory()
@@ -87,3 +87,19 @@ def test_ray_matches_local_and_recovers_from_killed_actor():
             assert sampler.num_failures >= 1
     finally:
         ray.shutdown()
+
+
+def test_training_iteration_is_the_same_on_local_and_multiprocess():
+    # The shapes of test_training's learner, so the compiled update is shared.
+    config = NPGConfig(num_trajectories=20, max_episode_steps=200)
+    factory = workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=2.0)
+    results = [
+        train(factory, config, num_iterations=1, seed=3, backend=backend,
+              num_workers=workers_count)
+        for backend, workers_count in (("local", 1), ("multiprocess", 2))
+    ]
+    (local_learner, local_history), (multi_learner, multi_history) = results
+    for key in ("episode_return_mean", "kl", "value_loss_after", "gradient_norm"):
+        assert local_history[0][key] == multi_history[0][key], key
+    for a, b in zip(jax.tree.leaves(local_learner.state), jax.tree.leaves(multi_learner.state)):
+        np.testing.assert_array_equal(a, b)

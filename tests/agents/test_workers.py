@@ -1,0 +1,65 @@
+"""Episode workers on an environment that is not dm_control: rebuilt per seed, any dm_env."""
+
+import dm_env
+import numpy as np
+from dm_env import specs
+
+from tdrl_suite.agents import core, workers
+from tdrl_suite.agents.npg import NPGActorFactory
+
+
+class RandomWalk(dm_env.Environment):
+    """A 1-D walk with array observations whose start is drawn from its own seed.
+
+    It exposes no dm_control random state, so workers must rebuild it per episode.
+    """
+
+    def __init__(self, seed):
+        self._rng = np.random.default_rng(seed)
+        self._position, self._steps = 0.0, 0
+
+    def reset(self):
+        self._position, self._steps = self._rng.uniform(-1, 1), 0
+        return dm_env.restart(np.array([self._position], np.float32))
+
+    def step(self, action):
+        self._position += float(action[0]) + 0.1 * self._rng.standard_normal()
+        self._steps += 1
+        observation = np.array([self._position], np.float32)
+        if abs(self._position) > 3:
+            return dm_env.termination(-1.0, observation)
+        if self._steps == 20:
+            return dm_env.truncation(-abs(self._position), observation)
+        return dm_env.transition(-abs(self._position), observation)
+
+    def observation_spec(self):
+        return specs.Array((1,), np.float32)
+
+    def action_spec(self):
+        return specs.BoundedArray((1,), np.float64, -1.0, 1.0)
+
+
+def _params(rng):
+    return {"params": {
+        "hidden_0": {"kernel": rng.normal(size=(1, 8)).astype(np.float32),
+                     "bias": np.zeros(8, np.float32)},
+        "mean": {"kernel": rng.normal(size=(8, 1)).astype(np.float32),
+                 "bias": np.zeros(1, np.float32)},
+        "log_std": np.zeros(1, np.float32),
+    }}
+
+
+def test_unseedable_environment_is_rebuilt_per_episode_seed():
+    assert not core.reseed_environment(RandomWalk(0), 1)
+    source = core.StaticVariableSource({"policy": _params(np.random.default_rng(0)), "version": 2})
+    worker = workers.EpisodeWorker(workers.WorkerSpec(RandomWalk, NPGActorFactory()), source)
+    first = worker.run_episode(3)
+    worker.run_episode(4)
+    again = worker.run_episode(3)
+    np.testing.assert_array_equal(again.observations, first.observations)
+    np.testing.assert_array_equal(again.actions, first.actions)
+    assert first.version == 2 and first.observations.shape[1] == 1
+    lengths = [worker.run_episode(seed).length for seed in range(30)]
+    assert max(lengths) == 20 and min(lengths) < 20  # Truncated and terminated episodes.
+    terminated = [worker.run_episode(seed).terminated for seed in range(30)]
+    assert all(t == (n < 20) for t, n in zip(terminated, lengths))
