@@ -44,9 +44,8 @@ def evaluate_workdir(workdir: str, episodes: int, seed: int = 0, video_episodes:
                                         run_config.num_episodes)
     seeds = evaluation.evaluation_seeds(run_config.seed, episodes, exclude, stream=seed)
     (policy,) = learner.get_variables(["policy"])
-    results, clip = evaluation.evaluate_policy(
-        factory, policy, seeds, setup.conditioner_factory,
-        video_episodes=min(video_episodes, episodes))
+    evaluator = evaluation.PolicyEvaluator(factory, setup.conditioner_factory)
+    results, clip = evaluator(policy, seeds, video_episodes=min(video_episodes, episodes))
     with open(os.path.join(workdir, EPISODES_FILE), "w", newline="") as f:
         fields = [field.name for field in dataclasses.fields(evaluation.EpisodeResult)]
         writer = csv.DictWriter(f, fields)

@@ -48,35 +48,41 @@ class EpisodeResult:
     success: bool | None  # None: the task has no success metric.
 
 
-def evaluate_policy(
-    environment_factory,
-    policy_params: dict,
-    seeds: list[int],
-    conditioner_factory=None,
-    video_episodes: int = 0,
-) -> tuple[list[EpisodeResult], video.Clip | None]:
-    """Runs the policy's mean action on each seed's episode.
+class PolicyEvaluator:
+    """Runs a deterministic policy (its mean action) on seeded episodes.
 
-    Returns the per-episode results and, if ``video_episodes``, a clip of the
-    first ``video_episodes`` episodes (frames every ``video.FRAME_STRIDE`` steps).
+    Holds one environment, conditioner and renderer across calls, so periodic
+    evaluations during training do not rebuild them (T-DRL's pose prior loads in seconds).
     """
-    environment = environment_factory(seeds[0])
-    source = StaticVariableSource({"policy": policy_params, "version": 0})
-    conditioner = conditioner_factory(environment) if conditioner_factory else None
-    actor = NPGActor(VariableClient(source), environment.action_spec(),
-                     conditioner=conditioner, deterministic=True)
-    renderer = video.FrameRenderer(environment) if video_episodes else None
-    results, frames = [], []
-    for index, seed in enumerate(seeds):
-        if not reseed_environment(environment, seed):
-            raise ValueError(f"cannot reseed environment {type(environment).__name__} for evaluation")
-        actor.reseed(seed)
-        record = index < video_episodes
-        episode_return, length = _run_episode(environment, actor, frames if record else None, renderer)
-        results.append(EpisodeResult(seed, episode_return, length,
-                                     environments.episode_success(environment)))
-    clip = video.Clip(frames, video.frames_per_second(environment)) if video_episodes else None
-    return results, clip
+
+    def __init__(self, environment_factory, conditioner_factory=None):
+        self._environment = environment_factory(0)
+        self._source = StaticVariableSource()
+        conditioner = conditioner_factory(self._environment) if conditioner_factory else None
+        self._actor = NPGActor(VariableClient(self._source), self._environment.action_spec(),
+                               conditioner=conditioner, deterministic=True)
+        self._renderer = None
+
+    def __call__(self, policy_params: dict, seeds: list[int],
+                 video_episodes: int = 0) -> tuple[list[EpisodeResult], video.Clip | None]:
+        """Per-episode results and, if ``video_episodes``, a clip of the first ones
+        (frames every ``video.FRAME_STRIDE`` steps)."""
+        environment = self._environment
+        self._source.set({"policy": policy_params, "version": 0})
+        self._actor.update()
+        if video_episodes and self._renderer is None:
+            self._renderer = video.FrameRenderer(environment)
+        results, frames = [], []
+        for index, seed in enumerate(seeds):
+            if not reseed_environment(environment, seed):
+                raise ValueError(f"cannot reseed {type(environment).__name__} for evaluation")
+            self._actor.reseed(seed)
+            recording = frames if index < video_episodes else None
+            episode_return, length = _run_episode(environment, self._actor, recording, self._renderer)
+            results.append(EpisodeResult(seed, episode_return, length,
+                                         environments.episode_success(environment)))
+        clip = video.Clip(frames, video.frames_per_second(environment)) if video_episodes else None
+        return results, clip
 
 
 def _run_episode(environment: dm_env.Environment, actor, frames, renderer) -> tuple[float, int]:

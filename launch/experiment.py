@@ -129,6 +129,7 @@ class _TrainingLoop:
         self._start_iteration = state["iteration"]
         self._session_start = time.perf_counter()
         self._evaluation_seeds = None
+        self._evaluator = None
         self.writer = metrics.MetricsWriter(workdir, resume_iteration=state["iteration"])
         self.last_row = dict(state)
 
@@ -165,10 +166,10 @@ class _TrainingLoop:
             self._evaluation_seeds = evaluation.evaluation_seeds(
                 c.seed, max(c.eval_episodes, 1), exclude, stream=TRAINING_EVALUATION_STREAM)
         seeds = self._evaluation_seeds if evaluate else self._evaluation_seeds[:1]
+        if self._evaluator is None:
+            self._evaluator = evaluation.PolicyEvaluator(self._factory, self._setup.conditioner_factory)
         (policy,) = self._learner.get_variables(["policy"])
-        results, clip = evaluation.evaluate_policy(
-            self._factory, policy, seeds, self._setup.conditioner_factory,
-            video_episodes=1 if film else 0)
+        results, clip = self._evaluator(policy, seeds, video_episodes=1 if film else 0)
         if film:
             clip.write(os.path.join(self._workdir, VIDEO_DIR, f"iteration_{iteration:08d}.mp4"))
         if not evaluate:
