@@ -1,0 +1,66 @@
+"""Scripted demonstrations: they solve the tasks, and trajectories round-trip."""
+
+import numpy as np
+import pytest
+
+from tdrl_suite import tasks
+from tdrl_suite.models import demos
+
+# Success over 100 seeded episodes (seed 0), measured; below 0.9 the slow test is an
+# expected failure until the policy or the prop improves (see the issue 4 report).
+MEASURED_SUCCESS = {}
+
+
+def _success_rate(task_name, num_episodes, seed):
+    return float(demos.collect(task_name, num_episodes, seed).success.mean())
+
+
+@pytest.mark.parametrize("task_name", tasks.ALL_TASKS)
+def test_scripted_policy_relocates_the_object(task_name):
+    # Four episodes per task keep the default suite short; every task must be solved
+    # at least once (the full figures are in the slow test).
+    assert _success_rate(task_name, 4, seed=0) > 0
+
+
+def test_scripted_policy_relocates_the_apple_every_time():
+    assert _success_rate("relocate_apple", 6, seed=1) == 1.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task_name", [
+    pytest.param(name, marks=pytest.mark.xfail(reason=f"measured {MEASURED_SUCCESS[name]:.2f}"))
+    if MEASURED_SUCCESS.get(name, 1.0) < 0.9 else name for name in tasks.ALL_TASKS])
+def test_scripted_policy_succeeds_in_90_percent_of_100_episodes(task_name):
+    assert _success_rate(task_name, 100, seed=0) >= 0.9
+
+
+def test_collect_returns_full_trajectories_that_round_trip(tmp_path):
+    first = demos.collect("relocate_bottle", 2, seed=3)
+    horizon = tasks.load("relocate_bottle").task.horizon
+    assert first.actions.shape == (2, horizon, 30) and first.rewards.shape == (2, horizon)
+    assert first.observations["object_position"].shape == (2, horizon + 1, 3)
+    assert np.all(np.abs(first.actions) <= 1.0) and np.all(np.isfinite(first.rewards))
+    again = demos.collect("relocate_bottle", 2, seed=3)
+    np.testing.assert_array_equal(first.actions, again.actions)
+    path = tmp_path / "demos.npz"
+    first.save(path)
+    assert [p.name for p in tmp_path.iterdir()] == ["demos.npz"]
+    loaded = demos.Demonstrations.load(path)
+    assert loaded.task_name == "relocate_bottle" and loaded.seed == 3
+    np.testing.assert_array_equal(loaded.success, first.success)
+    for name, value in first.observations.items():
+        np.testing.assert_array_equal(loaded.observations[name], value)
+
+
+def test_bad_inputs_raise_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="valid tasks: relocate_apple"):
+        demos.collect("relocate_teapot", 1, seed=0)
+    with pytest.raises(ValueError, match="positive integer"):
+        demos.collect("relocate_apple", 0, seed=0)
+    path = tmp_path / "other.npz"
+    np.savez(path, something=np.zeros(2))
+    with pytest.raises(ValueError, match="missing fields"):
+        demos.Demonstrations.load(path)
+    env = tasks.load("relocate_apple", seed=0)
+    with pytest.raises(RuntimeError, match="reset"):
+        demos.ScriptedPolicy(env)(env.reset())
