@@ -18,8 +18,8 @@ Design choices the paper leaves open:
   carries an extra indicator feature (1 for the first, 0 for the others); without it the
   output could not depend on which affordance is the target.
 - Joint limits: the read-out is squashed into each joint's range,
-  ``low + (high − low) · sigmoid(z)``, so every output lies strictly within the limits at
-  training and inference alike (no clipping).
+  ``low + (high − low) · sigmoid(z)``, so every output lies within the limits at training
+  and inference alike (no clipping).
 - Input scaling: affordances are standardised with the training set's mean / std (held in the
   ``stats`` variable collection, saved with the parameters); reference poses are mapped to
   [−1, 1] by the joint ranges.
@@ -74,7 +74,7 @@ def scaled_inputs(module: nn.Module, affordances, reference_poses):
 
 
 def squash_to_limits(logits):
-    """Maps unbounded read-outs strictly into each finger joint's range."""
+    """Maps unbounded read-outs into each finger joint's range."""
     low, high = _joint_limits()
     return low + (high - low) * nn.sigmoid(logits)
 

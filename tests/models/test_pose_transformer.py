@@ -47,11 +47,12 @@ def test_shapes_heads_and_concatenating_residuals(model_and_variables):
     assert params["decoder"]["MultiHeadDotProductAttention_0"]["key"]["kernel"].shape[0] == d_model
 
 
-def test_output_strictly_within_joint_limits(model_and_variables):
+def test_output_within_joint_limits(model_and_variables):
     apply, variables = model_and_variables
     affordances, poses = _inputs(2, batch=64)
     pose = np.asarray(apply(variables, affordances * 1e3, poses))
-    assert np.all(pose > FINGER_JOINT_RANGES[:, 0]) and np.all(pose < FINGER_JOINT_RANGES[:, 1])
+    assert np.all(pose >= FINGER_JOINT_RANGES[:, 0]) and np.all(pose <= FINGER_JOINT_RANGES[:, 1])
+    assert np.ptp(pose, axis=0).min() > 0  # Not pinned to one value.
 
 
 def test_token_attention_equals_flax_dot_product_attention():

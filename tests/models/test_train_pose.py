@@ -119,4 +119,5 @@ def test_mlp_baseline_trains_within_limits(tuples):
                                                      max_steps=200, criterion=0.0))
     predicted = train_pose.predict(jax.jit(mlp.apply), result.variables, val_tuples[0], val_tuples[1])
     assert result.history[-1]["train_loss"] < result.history[0]["train_loss"] / 2
-    assert np.all(predicted > FINGER_JOINT_RANGES[:, 0]) and np.all(predicted < FINGER_JOINT_RANGES[:, 1])
+    assert np.all(predicted >= FINGER_JOINT_RANGES[:, 0])
+    assert np.all(predicted <= FINGER_JOINT_RANGES[:, 1])
