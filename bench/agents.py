@@ -5,8 +5,8 @@
 1. Per-step policy inference on one observation: the actor's NumPy forward pass
    against the same parameters through a jitted Flax call (dispatch included).
 2. Actor loop (EnvironmentLoop + NPGActor + trajectory recording) against the bare
-   environment with precomputed random actions and against raw `mj_step` on the
-   same model. Blocks alternate and the median per-pair ratio is reported, so
+   environment replaying the actor's actions from the same initial states, and
+   against raw `mj_step` on the same model, controls and initial states. Blocks alternate and the median per-pair ratio is reported, so
    other load on the machine hurts both sides alike.
 3. Episodes/s of the multiprocess backend with 2 actor processes against 1
    (warm pools; same seeds), and raw `mj_step` in 2 processes against 1.
@@ -59,9 +59,12 @@ def _time_per_call(fn, calls=2000):
     return float(np.median(times))
 
 
-def _raw_steps(model_xml_path_or_model, controls, n_substeps):
-    model = model_xml_path_or_model
+def _raw_steps(model, controls, n_substeps, qpos=None, qvel=None):
+    """Seconds for raw `mj_step` through ``controls`` from (qpos, qvel), default qpos0."""
     data = mujoco.MjData(model)
+    if qpos is not None:
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, data)
     start = time.perf_counter()
     for control in controls:
         data.ctrl[:] = control
@@ -107,29 +110,43 @@ def main(argv):
     source = core.StaticVariableSource({"policy": numpy_policy, "version": 0})
     spec = workers.WorkerSpec(factory, NPGActorFactory())
     worker = workers.EpisodeWorker(spec, source)
-    steps = _EPISODES.value * horizon
-    rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, (steps, act_size))
-    controls = np.array([env.task.action_to_control(a) for a in actions])
+    seeds = range(_EPISODES.value)
+    # The bare env and raw physics replay the actor's own (clipped) actions from the
+    # same initial states, so all three do the same physics work.
+    low, high = env.action_spec().minimum, env.action_spec().maximum
+    episodes = [np.clip(worker.run_episode(seed).actions, low, high) for seed in seeds]
+    steps = sum(len(actions) for actions in episodes)
+    starts, controls = [], []
+    for seed, actions in zip(seeds, episodes):
+        core.reseed_environment(env, seed)
+        env.reset()
+        starts.append((env.physics.data.qpos.copy(), env.physics.data.qvel.copy()))
+        controls.append(np.array([env.task.action_to_control(a) for a in actions]))
     n_substeps = int(round(env.control_timestep() / env.physics.timestep()))
 
     def actor_loop():
         start = time.perf_counter()
-        for seed in range(_EPISODES.value):
+        for seed in seeds:
             worker.run_episode(seed)
         return time.perf_counter() - start
 
     def bare_env():
         start = time.perf_counter()
-        env.reset()
-        for action in actions:
-            if env.step(action).last():
-                env.reset()
+        for seed, actions in zip(seeds, episodes):
+            core.reseed_environment(env, seed)
+            env.reset()
+            for action in actions:
+                env.step(action)
         return time.perf_counter() - start
 
+    def raw_physics():
+        return sum(
+            _raw_steps(env.physics.model.ptr, episode_controls, n_substeps, qpos, qvel)
+            for (qpos, qvel), episode_controls in zip(starts, controls)
+        )
+
     actor_time, env_time, env_ratio = _paired(actor_loop, bare_env, repeats)
-    _, raw_time, raw_ratio = _paired(
-        actor_loop, lambda: _raw_steps(env.physics.model.ptr, controls, n_substeps), repeats)
+    _, raw_time, raw_ratio = _paired(actor_loop, raw_physics, repeats)
     print(f"actor loop {steps / actor_time:.0f} steps/s; bare env {steps / env_time:.0f}; "
           f"raw mj_step {steps / raw_time:.0f}")
     print(f"actor loop / bare env {env_ratio:.2f}; actor loop / raw physics {raw_ratio:.2f}")
