@@ -215,12 +215,15 @@ class TrajectoryAdder:
     """Records one episode step by step (Acme's adder) and hands it on whole."""
 
     def __init__(self):
+        self._clear()
+
+    def _clear(self):
         self._observations, self._actions, self._rewards = [], [], []
         self._terminated = False
         self._extras = {}
 
     def add_first(self, observation: np.ndarray, extras: Mapping | None = None):
-        self.__init__()
+        self._clear()
         self._observations.append(np.asarray(observation, np.float32))
         self._extras = dict(extras or {})
 
@@ -245,7 +248,7 @@ class TrajectoryAdder:
             episode_seed=int(episode_seed),
             extras=self._extras,
         )
-        self.__init__()
+        self._clear()
         return trajectory
 
 
