@@ -4,7 +4,10 @@
 the fingers, lifts, carries the object to the target and holds it there. It is
 *privileged*: it reads the object's ground-truth pose and the target from the
 physics (no perception), so it proves the tasks are solvable and produces state-action
-trajectories for demo-augmented training and behaviour cloning.
+trajectories for demo-augmented training and behaviour cloning. It grasps with the
+object's top grasp from `grasps.TOP_GRASPS` (the hand yaw the arm reaches best) and
+the power synergy `grasps.POWER_GRASP`; the mount is driven by `grasps.arm_control`
+through `grasps.ArmIK`.
 
     env = tdrl_suite.tasks.load("relocate_banana", seed=0)
     policy = ScriptedPolicy(env)
@@ -26,11 +29,15 @@ from tdrl_suite import tasks
 from tdrl_suite.models import grasps
 
 SCHEMA_VERSION = 1
-# Phase boundaries in control steps (0.01 s each): approach to a point above the grasp,
-# descend, settle (the arm lags its targets by ~10 steps), close the fingers, carry to
-# the target, then hold until the episode ends (> 25 steps at the target succeed).
-APPROACH_END, DESCEND_END, SETTLE_END, CLOSE_END, CARRY_END = 35, 55, 65, 90, 140
+# Phase lengths in control steps (0.01 s each): approach a point above the grasp,
+# descend, settle, close the fingers, carry to the target, then hold until the episode
+# ends (> 25 steps at the target succeed). Approach and settle wait (at most
+# MAX_WAIT steps) until the palm is within ARRIVED of its goal: arriving diagonally,
+# the fingertips land on the object and push it (measured on the bottle).
+APPROACH_STEPS, DESCEND_STEPS, SETTLE_STEPS, CLOSE_STEPS, CARRY_STEPS = 35, 20, 5, 25, 50
+MAX_WAIT, ARRIVED = 15, 0.01
 HOVER_HEIGHT = 0.12  # Height above the grasp point at the end of the approach (m).
+
 def _smooth(fraction: float) -> float:
     """Minimum-jerk interpolation weight for `fraction` of a segment (clipped to [0, 1])."""
     s = float(np.clip(fraction, 0.0, 1.0))
@@ -70,28 +77,41 @@ class ScriptedPolicy:
         self._carry_offset = None
         self._current_yaw = 0.0
         self._joint_targets = np.zeros(grasps.NUM_PLACEMENT_JOINTS)
-        self._step = 0
+        self._step, self._phase, self._phase_start = 0, "approach", 0
+
+    def _enter(self, phase):
+        self._phase, self._phase_start = phase, self._step + 1
 
     def _palm_and_fingers(self, physics):
         """Desired grasp-site position and finger pose at the current step."""
-        t = self._step
+        phase, t = self._phase, self._step - self._phase_start + 1
         hover = self._grasp_point + np.array([0.0, 0.0, HOVER_HEIGHT])
-        if t < APPROACH_END:
-            s = _smooth((t + 1) / APPROACH_END)
+        palm = self._task.palm_position(physics)
+        if phase == "approach":
+            s = _smooth(t / APPROACH_STEPS)
             self._current_yaw = s * self._yaw
+            if t >= APPROACH_STEPS and (np.linalg.norm(palm - hover) < ARRIVED
+                                        or t >= APPROACH_STEPS + MAX_WAIT):
+                self._enter("descend")
             return self._start + s * (hover - self._start), grasps.PRESHAPE
-        if t < DESCEND_END:
-            s = _smooth((t - APPROACH_END + 1) / (DESCEND_END - APPROACH_END))
-            return hover + s * (self._grasp_point - hover), grasps.PRESHAPE
-        if t < SETTLE_END:
+        if phase == "descend":
+            if t >= DESCEND_STEPS:
+                self._enter("settle")
+            return hover + _smooth(t / DESCEND_STEPS) * (self._grasp_point - hover), grasps.PRESHAPE
+        if phase == "settle":
+            if t >= SETTLE_STEPS and (np.linalg.norm(palm - self._grasp_point) < ARRIVED
+                                      or t >= SETTLE_STEPS + MAX_WAIT):
+                self._enter("close")
             return self._grasp_point, grasps.PRESHAPE
-        if t < CLOSE_END:
-            s = min(1.0, (t - SETTLE_END + 1) / (CLOSE_END - SETTLE_END - 5))
+        if phase == "close":
+            if t >= CLOSE_STEPS:
+                self._enter("carry")
+            s = min(1.0, t / (CLOSE_STEPS - 5))
             return self._grasp_point, grasps.PRESHAPE + s * (self._closed_pose - grasps.PRESHAPE)
         if self._carry_offset is None:
             # Carry the object (not the palm) to the target: keep the offset it has now.
-            self._carry_offset = self._task.palm_position(physics) - self._task.object_position(physics)
-        s = _smooth((t - CLOSE_END + 1) / (CARRY_END - CLOSE_END))
+            self._carry_offset = palm - self._task.object_position(physics)
+        s = _smooth(t / CARRY_STEPS)
         # The hand turns back to yaw 0 on the way, where the arm reaches furthest; the
         # held object's offset from the palm turns with it.
         self._current_yaw = (1 - s) * self._yaw

@@ -8,6 +8,14 @@ Hand placement (used by grasp synthesis and by the scripted demos):
   stiff PD law with gravity compensation: the actuators' own stiffness (200 N/m) is too
   soft to track a reach in time (measured: the palm lags ~10 steps and overshoots).
 
+Grasp synthesis (`synthesize`, run by `python -m launch.make_grasps`): per object,
+sample a perturbed top grasp from `TOP_GRASPS` at a ground-truth affordance (perception
+is not used: `tdrl_suite.perception` had no affordances when this was written, and
+ground truth makes the library reproducible), place the pre-shaped hand there, close
+along the power synergy until each finger touches, lift 15 cm and shake; keep grasps
+that hold, hold again when replayed, and do not hold with the hand left open. Ten
+diverse grasps per object (farthest-point sampling), 8 train / 2 test, all from a seed.
+
 Affordance convention: (x, y, z, roll, pitch, yaw), world frame, metres and radians;
 (x, y, z) is where the grasp site goes, (roll, pitch, yaw) the extrinsic x-y-z Euler
 angles of the grasp frame relative to the hand's initial (palm-down, fingers +y) frame,
@@ -175,19 +183,19 @@ class TopGrasp(NamedTuple):
     lateral: float = 0.0
 
 
-# Top grasps that held in the lift-and-shake test (measured with the hand placed
-# directly, power synergy, hand yaws -0.4 / 0 / 0.4, object turned by 0 and pi: 6 of 6
-# each, and the lateral offsets 1.5 cm either side held too unless noted). Higher grasp
-# sites fail: the curling fingers push the object out before the thumb arrives.
+# Top grasps per object. Chosen from two measurements: holding in the lift-and-shake
+# test with the hand placed directly (power synergy, hand yaws -0.4 / 0 / 0.4, object
+# turned by 0 and pi), then the scripted demo's success over 12 episodes for a few
+# values of each offset. Grasp sites higher than these fail: the curling fingers push
+# the object out of the hand before the thumb arrives.
 TOP_GRASPS = {
     "apple": (TopGrasp(None, 0.0, -0.005, 0.0),),
     "banana": (TopGrasp(0.0, 0.0, 0.0, -0.03), TopGrasp(np.pi / 2, 0.0, -0.005, 0.015, 0.015)),
-    "light_bulb": (TopGrasp(0.0, 0.0, 0.0, -0.015), TopGrasp(np.pi / 2, 0.0, 0.0, 0.0, 0.01)),
-    # Camera: 5 of 6 (lateral 0), 6 of 6 (lateral 1.5 cm) but 1 of 6 at 0: narrow.
-    "camera": (TopGrasp(0.0, 0.0, -0.005, 0.0), TopGrasp(np.pi / 2, 0.0, 0.005, 0.0, 0.015)),
-    # Hammer: 3 of 6, with the head on one side only; the 2.4 cm handle lies flat.
-    "hammer": (TopGrasp(0.0, 0.0, 0.015, -0.03, -0.03),),
-    "bottle": (TopGrasp(0.0, 0.0, -0.01, 0.0, -0.015),),
+    "light_bulb": (TopGrasp(0.0, 0.0, -0.01, -0.015, -0.015),),
+    "camera": (TopGrasp(0.0, 0.0, 0.0, 0.0),),
+    # The 2.4 cm handle lies flat on the table: few placements hold it.
+    "hammer": (TopGrasp(0.0, 0.0, 0.015, -0.03, -0.045),),
+    "bottle": (TopGrasp(0.0, 0.0, -0.01, 0.0, -0.03),),
 }
 # Synthesis perturbs a top grasp by up to these (m, m, m, rad) for diversity. Measured
 # on the bottle (16 attempts each, one perturbation at a time): +-2 cm along the axis
@@ -308,7 +316,8 @@ def _sample_candidate(object_name, prop_spec, rng):
     grasp = grasp._replace(along=grasp.along + noise("along"), height=grasp.height + noise("height"),
                            forward=grasp.forward + noise("forward"))
     hand_yaw = rng.uniform(-0.6, 0.6)
-    axis_yaw = hand_yaw - (grasp.yaw_offset or 0.0) + noise("yaw")
+    # Either end of the object may point to the thumb side (as in the demos).
+    axis_yaw = hand_yaw - (grasp.yaw_offset or 0.0) + noise("yaw") + np.pi * rng.integers(2)
     object_position = np.array([*_OBJECT_XY, prop_spec.rest_height])
     offset = grasp_site_offset(grasp, axis_yaw, hand_yaw)
     # Eigengrasp weights: the power-grasp synergy scaled per finger, plus finger spread.
