@@ -1,8 +1,8 @@
 """Trains an agent on a task, with checkpoints, metrics, evaluations and videos.
 
-    python -m launch.run --task=relocate_camera                 # quick preset, ./runs/...
+    python -m launch.run --task=relocate_camera                 # T-DRL, quick preset, ./runs/...
     python -m launch.run --task=dmc:cartpole-balance --num_iterations=50
-    python -m launch.run --task=relocate_bottle --preset=paper --backend=ray --num_actors=16
+    python -m launch.run --task=relocate_bottle --agent=npg --preset=paper --backend=ray --num_actors=16
 
 Re-running the same command resumes from the newest checkpoint in the workdir.
 Flags left unset take the preset's value (``launch.config.PRESET_VALUES``).
@@ -20,7 +20,9 @@ from launch import experiment
 _TASK = flags.DEFINE_string(
     "task", None,
     "A Relocate task (relocate_<object>) or a dm_control suite task as dmc:<domain>-<task>.")
-_AGENT = flags.DEFINE_string("agent", "npg", f"One of {', '.join(config_lib.AGENTS)}.")
+_AGENT = flags.DEFINE_string(
+    "agent", None, f"One of {', '.join(config_lib.AGENTS)}; default: tdrl for Relocate tasks, "
+    "npg for dm_control tasks.")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
 _PRESET = flags.DEFINE_string(
     "preset", "quick", "quick: a 2-core run of tens of minutes; paper: 5000 x 200 x 1000.")
@@ -66,11 +68,13 @@ def run_config_from_flags() -> config_lib.RunConfig:
     preset = config_lib.PRESET_VALUES[_PRESET.value]
     values = {name: preset[name] if holder.value is None else holder.value
               for name, holder in _PRESET_FLAGS.items()}
+    is_dmc = _TASK.value.startswith(config_lib.DMC_PREFIX)
+    agent = _AGENT.value or ("npg" if is_dmc else "tdrl")
     reward = _REWARD.value
-    if reward is None and not _TASK.value.startswith(config_lib.DMC_PREFIX):
-        reward = config_lib.AGENT_REWARDS.get(_AGENT.value)
+    if reward is None and not is_dmc:
+        reward = config_lib.AGENT_REWARDS.get(agent)
     return config_lib.RunConfig(
-        task=_TASK.value, agent=_AGENT.value, seed=_SEED.value, reward=reward,
+        task=_TASK.value, agent=agent, seed=_SEED.value, reward=reward,
         num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,
         num_demonstrations=_NUM_DEMONSTRATIONS.value, preset=_PRESET.value, **values)
 

@@ -77,7 +77,7 @@ def test_same_command_on_a_finished_run_finds_it_complete_and_trains_nothing(tin
         assert f.read() == before
 
 
-DMC_ARGS = ["--task=dmc:cartpole-balance", "--num_iterations=12", "--num_episodes=4",
+DMC_ARGS = ["--task=dmc:cartpole-balance", "--agent=npg", "--num_iterations=12", "--num_episodes=4",
             "--horizon=50", "--checkpoint_every=2", "--eval_every=0", "--video_every=0"]
 
 
@@ -146,7 +146,7 @@ BAD_FLAGS = [
     (["--task=relocate_camera", "--num_actors=2"], "--backend=local runs one actor"),
     (["--task=relocate_camera", "--reward=shaped"], "unknown reward 'shaped'; valid rewards: dense"),
     (["--task=dmc:cartpole-balance", "--reward=dense"], "--reward does not apply to dm_control"),
-    (["--task=relocate_camera", "--reward=pose"], "--reward=pose needs a per-episode target pose"),
+    (["--task=relocate_camera", "--agent=npg", "--reward=pose"], "--reward=pose needs a per-episode"),
     (["--task=relocate_camera", "--preset=huge"], "unknown preset 'huge'; valid presets: quick, paper"),
 ]
 
