@@ -128,7 +128,7 @@ def plot_return_curves(runs: list[dict], path: str):
             mean, std = stacked.mean(axis=0), stacked.std(axis=0)
             iterations = np.arange(1, length + 1)
             ax.plot(iterations, mean, marker="o" if length < 20 else None,
-                    label=f"{agent} ({len(curves)} seeds)")
+                    label=f"{agent} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
             ax.fill_between(iterations, mean - std, mean + std, alpha=0.25)
         ax.set_title(obj)
         ax.set_xlabel("iteration")
