@@ -1,7 +1,8 @@
 """Viewer-free MP4 video: offscreen frames from MuJoCo, encoded by imageio-ffmpeg.
 
 imageio-ffmpeg ships its own ffmpeg binary, so no system ffmpeg is needed. Frames
-come from the side camera with the (normally hidden) target site shown.
+come from the side camera with the (normally hidden) target site shown and, for
+T-DRL, an inset of the predicted finger pose against the hand's current one.
 """
 
 import dataclasses
@@ -14,14 +15,40 @@ import imageio.v2 as imageio
 import numpy as np
 
 from tdrl_suite import tasks
+from tdrl_suite.tasks import joints
 
 VIDEO_SIZE = (240, 320)  # (height, width); llvmpipe renders this in ~0.1-0.3 s.
 FRAME_STRIDE = 4  # Render every 4th control step: 25 frames/s for Relocate's 0.01 s steps.
 
 
+INSET_BAR_WIDTH, INSET_HEIGHT, INSET_MARGIN = 4, 48, 6  # Pixels.
+
+
+def draw_pose_inset(frame: np.ndarray, target_pose, finger_positions) -> np.ndarray:
+    """Draws a bar per finger joint in the top-right corner: the current angle as a
+    green bar, the episode's target (T-DRL's predicted pose) as a white tick, both
+    scaled to the joint's range."""
+    low, high = joints.FINGER_JOINT_RANGES[:, 0], joints.FINGER_JOINT_RANGES[:, 1]
+
+    def heights(angles):
+        fraction = np.clip((np.asarray(angles) - low) / (high - low), 0.0, 1.0)
+        return np.round(fraction * (INSET_HEIGHT - 1)).astype(int)
+
+    frame = frame.copy()
+    width = INSET_BAR_WIDTH * len(low)
+    top, left = INSET_MARGIN, frame.shape[1] - width - INSET_MARGIN
+    panel = frame[top:top + INSET_HEIGHT, left:left + width]
+    panel[:] = panel // 3  # Darkened backdrop.
+    for i, (current, target) in enumerate(zip(heights(finger_positions), heights(target_pose))):
+        x = slice(i * INSET_BAR_WIDTH, (i + 1) * INSET_BAR_WIDTH - 1)
+        panel[INSET_HEIGHT - 1 - current:, x] = (60, 200, 90)
+        panel[INSET_HEIGHT - 1 - target, x] = (255, 255, 255)
+    return frame
+
+
 class FrameRenderer:
-    """Renders frames: the side camera with the target marked for Relocate tasks,
-    camera 0 for other environments."""
+    """Renders frames: the side camera with the target marked for Relocate tasks (and,
+    once the episode has a target pose, its inset), camera 0 for other environments."""
 
     def __init__(self, environment: dm_env.Environment, size=VIDEO_SIZE):
         from dm_control.mujoco import wrapper
@@ -37,9 +64,12 @@ class FrameRenderer:
 
     def __call__(self) -> np.ndarray:
         height, width = self._size
-        return self._environment.physics.render(
-            height, width, camera_id=self._camera, scene_option=self._scene_option
-        )
+        physics = self._environment.physics
+        frame = physics.render(height, width, camera_id=self._camera, scene_option=self._scene_option)
+        task = self._environment.task
+        if self._scene_option is not None and task.target_pose is not None:
+            frame = draw_pose_inset(frame, task.target_pose, task.finger_positions(physics))
+        return frame
 
 
 @dataclasses.dataclass(frozen=True)

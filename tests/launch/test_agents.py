@@ -3,13 +3,14 @@
 import json
 import os
 
+import imageio.v3 as iio
 import numpy as np
 
-from launch import config as config_lib, metrics
+from launch import config as config_lib, metrics, video
 from tests.launch.conftest import launch
 
 ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--num_demonstrations=2", "--num_iterations=1",
-        "--num_episodes=2", "--horizon=20", "--eval_every=1", "--eval_episodes=1", "--video_every=0"]
+        "--num_episodes=2", "--horizon=20", "--eval_every=1", "--eval_episodes=1", "--video_every=1"]
 
 
 def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_path):
@@ -22,6 +23,10 @@ def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_pa
         # Two scripted episodes of 20 steps; observations carry the 22 predicted pose angles.
         assert demos["observations"].shape[0] == 40 and demos["actions"].shape == (40, 30)
         assert np.all(np.isfinite(demos["observations"][:, -22:]))
+    frames = iio.imread(os.path.join(workdir, "videos", "iteration_00000001.mp4"))
+    assert frames.shape == (1 + 20 // 4, 240, 320, 3)
+    # The predicted-pose inset (top right) after the first frame: white target ticks.
+    assert frames[1:, :video.INSET_MARGIN + video.INSET_HEIGHT, -100:].max() > 200
     (row,) = metrics.read_metrics(os.path.join(workdir, metrics.METRICS_FILE))
     assert np.isfinite(row["episode_return_mean"]) and row["eval_success_rate"] == 0.0
 

@@ -111,3 +111,19 @@ def test_report_writes_markdown_csv_and_figure(tmp_path):
         assert len(list(csv.DictReader(f))) == 4
     report.plot_return_curves(runs, str(tmp_path / "figure.png"))
     assert iio.imread(str(tmp_path / "figure.png")).shape[2] in (3, 4)
+
+
+def test_pose_inset_draws_current_angles_as_bars_and_targets_as_ticks():
+    from tdrl_suite.tasks import joints
+
+    low, high = joints.FINGER_JOINT_RANGES[:, 0], joints.FINGER_JOINT_RANGES[:, 1]
+    frame = np.full((100, 200, 3), 90, np.uint8)
+    middle = (low + high) / 2
+    drawn = video.draw_pose_inset(frame, target_pose=high, finger_positions=middle)
+    width = video.INSET_BAR_WIDTH * len(low)
+    top, left = video.INSET_MARGIN, 200 - width - video.INSET_MARGIN
+    panel = drawn[top:top + video.INSET_HEIGHT, left:left + width]
+    np.testing.assert_array_equal(panel[0, 0], (255, 255, 255))  # Target at the top of its range.
+    np.testing.assert_array_equal(panel[-1, 0], (60, 200, 90))  # Current angle: a half-height bar.
+    np.testing.assert_array_equal(panel[video.INSET_HEIGHT // 4, 0], (30, 30, 30))  # Above it: backdrop.
+    assert (drawn[:top] == 90).all() and (frame == 90).all()  # Outside untouched; input not modified.
