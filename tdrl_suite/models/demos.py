@@ -37,6 +37,7 @@ SCHEMA_VERSION = 1
 APPROACH_STEPS, DESCEND_STEPS, SETTLE_STEPS, CLOSE_STEPS, CARRY_STEPS = 35, 20, 5, 25, 50
 MAX_WAIT, ARRIVED = 15, 0.01
 HOVER_HEIGHT = 0.12  # Height above the grasp point at the end of the approach (m).
+REACHED = 0.005  # IK position error (m) below which a grasp point counts as reachable.
 
 def _smooth(fraction: float) -> float:
     """Minimum-jerk interpolation weight for `fraction` of a segment (clipped to [0, 1])."""
@@ -69,9 +70,15 @@ class ScriptedPolicy:
         del timestep
         physics = self._env.physics
         axis_yaw = object_long_axis_angle(physics, self._task.prop)
-        self.top_grasp, self._yaw = grasps.choose_top_grasp(self._task.object_name, axis_yaw)
-        self._grasp_point = (self._task.object_position(physics)
-                             + grasps.grasp_site_offset(self.top_grasp, axis_yaw, self._yaw))
+        self.top_grasp, best_yaw = grasps.choose_top_grasp(self._task.object_name, axis_yaw)
+        # Near the workspace's edge the arm cannot also turn the hand that far: give up
+        # yaw (alignment) before position.
+        for yaw in np.linspace(best_yaw, 0.0, 9):
+            grasp_point = (self._task.object_position(physics)
+                           + grasps.grasp_site_offset(self.top_grasp, axis_yaw, yaw))
+            if self._ik.position_error(self._ik.solve(grasp_point, yaw), grasp_point) < REACHED:
+                break
+        self._yaw, self._grasp_point = yaw, grasp_point
         self._start = self._task.palm_position(physics)
         self._target = self._task.target_position(physics)
         self._carry_offset = None

@@ -119,6 +119,12 @@ class ArmIK:
             q = np.clip(q + step, self._range[:, 0], self._range[:, 1])
         return q
 
+    def position_error(self, q, position) -> float:
+        """Distance (m) of the grasp site at joint angles `q` (8,) from `position`."""
+        self._data.qpos[self._qpos_adr] = q
+        mujoco.mj_kinematics(self._model, self._data)
+        return float(np.linalg.norm(self._data.site_xpos[self._site] - position))
+
 
 def arm_control(physics, hand, arm_targets, arm_velocities=None):
     """Mount ctrl (6,) tracking `arm_targets` with PD + gravity compensation.
