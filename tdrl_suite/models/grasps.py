@@ -199,8 +199,8 @@ TOP_GRASPS = {
     "banana": (TopGrasp(0.0, 0.0, 0.0, -0.03), TopGrasp(np.pi / 2, 0.0, -0.005, 0.015, 0.015)),
     "light_bulb": (TopGrasp(0.0, 0.0, -0.01, -0.015, -0.015),),
     "camera": (TopGrasp(0.0, 0.0, 0.0, 0.0),),
-    # The 2.4 cm handle lies flat on the table: few placements hold it.
-    "hammer": (TopGrasp(0.0, 0.0, 0.015, -0.03, -0.045),),
+    # The 2.4 cm handle lies flat on the table: few placements hold it (demo: 0.34).
+    "hammer": (TopGrasp(0.0, 0.0, 0.0, 0.0, -0.03),),
     "bottle": (TopGrasp(0.0, 0.0, -0.01, 0.0, -0.03),),
 }
 # Synthesis perturbs a top grasp by up to these (m, m, m, rad) for diversity. Measured

@@ -9,7 +9,7 @@ from tdrl_suite.models import demos
 # Success over 100 seeded episodes (seed 0), measured; below 0.9 the slow test is an
 # expected failure until the policy or the prop improves (see the issue 4 report).
 MEASURED_SUCCESS = {"relocate_apple": 1.0, "relocate_banana": 0.98, "relocate_light_bulb": 0.99,
-                    "relocate_camera": 0.87, "relocate_hammer": 0.20, "relocate_bottle": 0.95}
+                    "relocate_camera": 0.87, "relocate_hammer": 0.34, "relocate_bottle": 0.95}
 
 
 def _success_rate(task_name, num_episodes, seed):
