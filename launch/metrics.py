@@ -14,7 +14,8 @@ from tensorboardX import SummaryWriter
 METRICS_FILE = "metrics.csv"
 TENSORBOARD_DIR = "tensorboard"
 COLUMNS = (
-    "iteration", "total_steps", "episode_return_mean", "eval_success_rate", "eval_return_mean",
+    "iteration", "total_steps", "episode_return_mean", "success_rate", "eval_success_rate",
+    "eval_return_mean",
     "kl", "policy_accepted", "value_loss_after", "log_std_mean", "sampling_seconds",
     "update_seconds", "steps_per_second", "wall_seconds",
 )
@@ -82,12 +83,16 @@ def _cell(value):
 
 
 def format_log_line(row: dict, num_iterations: int, eta_seconds: float) -> str:
-    """One line per iteration: progress, success, return, KL, time split, speed, ETA."""
-    success = row.get("eval_success_rate")
-    success_text = "   -  " if success is None else f"{100 * success:5.1f}%"
+    """One line per iteration: progress, success (training episodes, and the latest
+    evaluation's), return, KL, time split, speed, ETA."""
+    def percent(key):
+        value = row.get(key)
+        return "   -  " if value is None else f"{100 * value:5.1f}%"
+
     return (
         f"iter {int(row['iteration']):>{len(str(num_iterations))}d}/{num_iterations} "
-        f"success {success_text} return {row['episode_return_mean']:9.2f} "
+        f"success {percent('success_rate')} eval {percent('eval_success_rate')} "
+        f"return {row['episode_return_mean']:9.2f} "
         f"kl {row['kl']:.4f} sample {row['sampling_seconds']:6.2f}s "
         f"learn {row['update_seconds']:5.2f}s {row['steps_per_second']:7.0f} steps/s "
         f"eta {_duration(eta_seconds)}"

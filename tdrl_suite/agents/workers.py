@@ -8,6 +8,7 @@ import dataclasses
 from typing import Callable
 
 import dm_env
+import numpy as np
 
 from tdrl_suite.agents import core
 
@@ -92,4 +93,9 @@ class EpisodeWorker:
         self.actor.reseed(episode_seed)
         self.actor.update(wait=True)
         self._loop.run_episode()
-        return self._adder.pop(self._client.version, episode_seed)
+        trajectory = self._adder.pop(self._client.version, episode_seed)
+        episode_success = getattr(getattr(self.environment, "task", None), "episode_success", None)
+        if episode_success is not None:  # Tasks with a success metric (our Relocate tasks).
+            trajectory = trajectory._replace(
+                extras={**trajectory.extras, "success": np.bool_(episode_success())})
+        return trajectory

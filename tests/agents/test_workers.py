@@ -63,3 +63,21 @@ def test_unseedable_environment_is_rebuilt_per_episode_seed():
     assert max(lengths) == 20 and min(lengths) < 20  # Truncated and terminated episodes.
     terminated = [worker.run_episode(seed).terminated for seed in range(30)]
     assert all(t == (n < 20) for t, n in zip(terminated, lengths))
+
+
+def test_episodes_of_tasks_with_a_success_metric_record_it():
+    rng = np.random.default_rng(0)
+    params = _params(rng)
+    params["params"]["hidden_0"]["kernel"] = rng.normal(size=(82, 8)).astype(np.float32)
+    params["params"]["mean"]["kernel"] = np.zeros((8, 30), np.float32)
+    params["params"]["mean"]["bias"] = np.zeros(30, np.float32)
+    params["params"]["log_std"] = np.full(30, -3.0, np.float32)
+    source = core.StaticVariableSource({"policy": params, "version": 0})
+    spec = workers.WorkerSpec(workers.TaskEnvironmentFactory("relocate_apple"), NPGActorFactory())
+    worker = workers.EpisodeWorker(spec, source)
+    trajectory = worker.run_episode(5)
+    assert trajectory.extras["success"] == worker.environment.task.episode_success()
+    assert not trajectory.extras["success"]  # A near-still hand relocates nothing.
+    walk_source = core.StaticVariableSource({"policy": _params(rng), "version": 0})
+    walk = workers.EpisodeWorker(workers.WorkerSpec(RandomWalk, NPGActorFactory()), walk_source)
+    assert "success" not in walk.run_episode(1).extras

@@ -55,10 +55,11 @@ def test_metrics_writer_drops_rows_after_the_resumed_iteration(tmp_path):
 
 def test_log_line_shows_progress_success_return_kl_times_speed_and_eta():
     line = metrics.format_log_line(
-        {"iteration": 7, "eval_success_rate": 0.25, "episode_return_mean": -12.5, "kl": 0.0251,
+        {"iteration": 7, "success_rate": 0.125, "eval_success_rate": 0.25,
+         "episode_return_mean": -12.5, "kl": 0.0251,
          "sampling_seconds": 3.0, "update_seconds": 0.5, "steps_per_second": 1234.0},
         num_iterations=150, eta_seconds=3725)
-    assert line.startswith("iter   7/150 success  25.0% return    -12.50 kl 0.0251")
+    assert line.startswith("iter   7/150 success  12.5% eval  25.0% return    -12.50 kl 0.0251")
     assert "sample   3.00s learn  0.50s    1234 steps/s eta 1:02:05" in line
 
 

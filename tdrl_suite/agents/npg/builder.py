@@ -6,6 +6,8 @@ Only this module reads the config; the learner and actor receive explicit argume
 import time
 from collections.abc import Callable
 
+import numpy as np
+
 from tdrl_suite.agents import backends, core, workers
 from tdrl_suite.agents.npg import acting, learning, networks as networks_lib
 from tdrl_suite.agents.npg.config import NPGConfig
@@ -129,6 +131,8 @@ def train(
                 sampling_seconds=sampled - start,
                 update_seconds=time.perf_counter() - sampled,
             )
+            if all("success" in t.extras for t in trajectories):
+                metrics["success_rate"] = float(np.mean([t.extras["success"] for t in trajectories]))
             history.append(metrics)
             if progress_fn is not None:
                 progress_fn(metrics)
