@@ -1,7 +1,6 @@
 """PosePrior and its checkpoint: round trip, shapes, and every way a file can be bad."""
 
 import hashlib
-import importlib.util
 
 import flax.serialization
 import numpy as np
@@ -114,15 +113,10 @@ def test_corrupt_checkpoints_raise_a_clear_error(checkpoint, tmp_path):
 
 
 def _shipped_tuples(split):
-    """Issue 4's tuples; skips only while they cannot be built (then nothing is shipped)."""
-    if importlib.util.find_spec("tdrl_suite.models.pose_dataset") is None:
-        pytest.skip("tdrl_suite.models.pose_dataset (issue 4) does not exist yet")
+    """The tuples built from the shipped grasp library."""
     from tdrl_suite.models import pose_dataset
 
-    try:
-        return pose_dataset.load_tuples(split)
-    except FileNotFoundError as error:
-        pytest.skip(f"the grasp tuples are not available yet: {error}")
+    return pose_dataset.load_tuples(split)
 
 
 def test_shipped_checkpoint_was_trained_on_the_current_tuples():
