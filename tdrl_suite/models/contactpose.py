@@ -26,10 +26,16 @@ enters every vector: measured 3.4 vs 3.2 degrees mean error at 2 mm noise per ax
 k = 0 gives the residual -d. The palm rotation R, a hand-size scale s, d and the 22
 finger angles q (inside the joint limits) are fitted together by
 `scipy.optimize.least_squares`, starting from a closed-form similarity fit (Umeyama
-1991) of the five points fixed in the palm. Forward kinematics runs on a private `MjData` of the
-hand model with the mount and wrist joints at zero; only the palm frame is used, so
-the mount pose does not matter. ADROIT is a right hand: left hands must be mirrored
+1991) of the five points fixed in the palm. Forward kinematics runs on a private
+`MjData` of the hand model with the mount and wrist joints at zero; only the palm
+frame is used, so the mount pose does not matter. ADROIT is a right hand: left hands must be mirrored
 before retargeting.
+
+Measured on keypoints made by ADROIT's own kinematics (10 seeded poses uniform in the
+limits, hand 1.1x ADROIT): exact without noise; mean 2.3 deg (max 14.5) with 2 mm RMS
+noise per keypoint; 3.9 deg (max 24) with 2 mm per axis, mostly in the distal joints
+(26 mm segments); 5.1 deg (max 45) with no noise but bone lengths off by up to 15%,
+so human hands, whose proportions differ from ADROIT's, retarget less exactly.
 """
 
 import functools
