@@ -28,8 +28,8 @@ finger angles q (inside the joint limits) are fitted together by
 `scipy.optimize.least_squares`, starting from a closed-form similarity fit (Umeyama
 1991) of the five points fixed in the palm. Forward kinematics runs on a private
 `MjData` of the hand model with the mount and wrist joints at zero; only the palm
-frame is used, so the mount pose does not matter. ADROIT is a right hand: left hands must be mirrored
-before retargeting.
+frame is used, so the mount pose does not matter. ADROIT is a right hand: left hands
+must be mirrored before retargeting.
 
 Measured on keypoints made by ADROIT's own kinematics (10 seeded poses uniform in the
 limits, hand 1.1x ADROIT): exact without noise; mean 2.3 deg (max 14.5) with 2 mm RMS
