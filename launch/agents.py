@@ -9,12 +9,12 @@ demonstrations (DAPG: behaviour cloning, then the demo-augmented gradient).
 import dataclasses
 import json
 import os
-import tempfile
 from collections.abc import Callable
 
 import numpy as np
 
 from launch.config import RunConfig, UsageError
+from tdrl_suite import atomic
 from tdrl_suite.agents import Demonstrations, npg
 
 DEMONSTRATION_STREAM = 0xDE30  # Separates demonstration seeds from training's (seed, iteration).
@@ -82,8 +82,6 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
     demonstrations, _ = npg.record_demonstrations(
         environment_factory, demos.ScriptedPolicy,
         demonstration_seeds(seed, setup.num_demonstrations), setup.conditioner_factory)
-    fd, temporary = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".npz")
-    with os.fdopen(fd, "wb") as f:
+    with atomic.atomic_open(path) as f:
         np.savez(f, observations=demonstrations.observations, actions=demonstrations.actions)
-    os.replace(temporary, path)
     return demonstrations

@@ -9,7 +9,8 @@ while the rest (budget, cadence, where episodes run) may change on a resume.
 import dataclasses
 import json
 import os
-import tempfile
+
+from tdrl_suite import atomic
 
 AGENTS = ("tdrl", "npg", "tdrl_dapg")
 BACKENDS = ("local", "multiprocess", "ray")
@@ -118,19 +119,9 @@ def default_workdir(config: RunConfig) -> str:
 
 def write_json_atomically(path: str, payload: dict):
     """Writes JSON to a temporary file beside ``path``, then renames it over ``path``."""
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, temporary = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2, sort_keys=True)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
+    with atomic.atomic_open(path, "w") as f:
+        json.dump(payload, f, indent=2, sort_keys=True)
+        f.write("\n")
 
 
 def save_config(workdir: str, config: RunConfig, agent_config: dict):

@@ -11,6 +11,8 @@ import os
 
 from tensorboardX import SummaryWriter
 
+from tdrl_suite import atomic
+
 METRICS_FILE = "metrics.csv"
 TENSORBOARD_DIR = "tensorboard"
 COLUMNS = (
@@ -50,12 +52,10 @@ class MetricsWriter:
 
     def _truncate(self, resume_iteration: int):
         rows = [row for row in read_metrics(self._path) if row["iteration"] <= resume_iteration]
-        temporary = self._path + ".tmp"
-        with open(temporary, "w", newline="") as f:
+        with atomic.atomic_open(self._path, "w", newline="") as f:
             writer = csv.DictWriter(f, COLUMNS)
             writer.writeheader()
             writer.writerows({k: _cell(row.get(k)) for k in COLUMNS} for row in rows)
-        os.replace(temporary, self._path)
 
     def write(self, row: dict):
         """Writes the ``COLUMNS`` of ``row`` to the CSV, and all its numbers to TensorBoard."""

@@ -6,15 +6,13 @@ T-DRL, an inset of the predicted finger pose against the hand's current one.
 """
 
 import dataclasses
-import os
-import tempfile
 import warnings
 
 import dm_env
 import imageio.v2 as imageio
 import numpy as np
 
-from tdrl_suite import tasks
+from tdrl_suite import atomic, tasks
 from tdrl_suite.tasks import joints
 
 VIDEO_SIZE = (240, 320)  # (height, width); llvmpipe renders this in ~0.1-0.3 s.
@@ -93,20 +91,11 @@ def write_mp4(path: str, frames, fps: float):
     frames = list(frames)
     if not frames:
         raise ValueError(f"no frames to write to {path}")
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, temporary = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".mp4")
-    os.close(fd)
-    try:
-        # macro_block_size=1 keeps sizes that are not multiples of 16 unpadded. JAX warns
-        # of any fork, but subprocess's fork is followed by exec of ffmpeg at once.
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
-            with imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264",
-                                    pixelformat="yuv420p", macro_block_size=1) as writer:
-                for frame in frames:
-                    writer.append_data(np.asarray(frame, np.uint8))
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
+    # macro_block_size=1 keeps sizes that are not multiples of 16 unpadded. JAX warns
+    # of any fork, but subprocess's fork is followed by exec of ffmpeg at once.
+    with atomic.atomic_path(path, suffix=".mp4") as temporary, warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
+        with imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264",
+                                pixelformat="yuv420p", macro_block_size=1) as writer:
+            for frame in frames:
+                writer.append_data(np.asarray(frame, np.uint8))

@@ -20,12 +20,10 @@ through `grasps.ArmIK`.
 """
 
 import dataclasses
-import os
-import tempfile
 
 import numpy as np
 
-from tdrl_suite import tasks
+from tdrl_suite import atomic, tasks
 from tdrl_suite.models import grasps
 
 SCHEMA_VERSION = 1
@@ -173,16 +171,8 @@ class Demonstrations:
                       seed=np.array(self.seed), actions=self.actions, rewards=self.rewards,
                       success=self.success)
         arrays.update({f"observations/{name}": value for name, value in self.observations.items()})
-        directory = os.path.dirname(os.path.abspath(path))
-        handle, temporary = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
-        try:
-            with os.fdopen(handle, "wb") as file:
-                np.savez_compressed(file, **arrays)
-            os.chmod(temporary, 0o644)
-            os.replace(temporary, path)
-        except BaseException:
-            os.unlink(temporary)
-            raise
+        with atomic.atomic_open(path) as file:
+            np.savez_compressed(file, **arrays)
 
     @classmethod
     def load(cls, path) -> "Demonstrations":

@@ -24,13 +24,12 @@ so a top grasp is (x, y, z, 0, 0, yaw) with yaw the hand's rotation about world 
 
 import dataclasses
 import importlib.resources
-import os
-import tempfile
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
+from tdrl_suite import atomic
 from tdrl_suite.tasks import joints
 
 NUM_PLACEMENT_JOINTS = len(joints.ARM_JOINTS) + len(joints.WRIST_JOINTS)
@@ -494,20 +493,8 @@ def save_libraries(libraries: dict, path) -> None:
     for name, library in libraries.items():
         for field in _ARRAY_FIELDS:
             arrays[f"{name}/{field}"] = getattr(library, field)
-    _atomic_savez(path, arrays)
-
-
-def _atomic_savez(path, arrays):
-    directory = os.path.dirname(os.path.abspath(path))
-    handle, temporary = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            np.savez_compressed(file, **arrays)
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
+    with atomic.atomic_open(path) as file:
+        np.savez_compressed(file, **arrays)
 
 
 def default_library_path():

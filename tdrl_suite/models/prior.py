@@ -9,7 +9,6 @@ partial file. Loading checks every field and every array shape before a prior is
 
 import dataclasses
 import json
-import os
 from pathlib import Path
 from typing import Optional
 
@@ -19,8 +18,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from tdrl_suite import atomic
 from tdrl_suite.models.pose_transformer import (
-    AFFORDANCE_DIM, NUM_FINGER_JOINTS, PoseTransformer, PoseTransformerConfig)
+    AFFORDANCE_DIM,
+    NUM_FINGER_JOINTS,
+    PoseTransformer,
+    PoseTransformerConfig,
+)
 from tdrl_suite.tasks.joints import FINGER_JOINTS
 
 SCHEMA_VERSION = 1
@@ -43,16 +47,8 @@ def save_checkpoint(path, config: PoseTransformerConfig, variables, metadata: di
         "metadata": json.dumps(metadata, sort_keys=True),
     }
     data = flax.serialization.msgpack_serialize(payload)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(temporary, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
+    with atomic.atomic_open(path) as file:
+        file.write(data)
     return path
 
 

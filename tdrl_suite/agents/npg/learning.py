@@ -17,8 +17,6 @@ constant advantage against the whitened on-policy ones); the Fisher stays on-pol
 
 import functools
 import math
-import os
-import tempfile
 from typing import NamedTuple
 
 import flax.serialization
@@ -29,8 +27,10 @@ import optax
 from absl import logging
 from jax.flatten_util import ravel_pytree
 
+from tdrl_suite import atomic
 from tdrl_suite.agents import core
-from tdrl_suite.agents.npg import dapg, networks as networks_lib
+from tdrl_suite.agents.npg import dapg
+from tdrl_suite.agents.npg import networks as networks_lib
 from tdrl_suite.agents.npg.natural_gradient import (
     conjugate_gradient,
     discounted_returns,
@@ -398,18 +398,8 @@ class NPGLearner(core.Learner):
 
     def save(self, path: str):
         payload = flax.serialization.to_bytes({"state": self._state, "version": self._version})
-        directory = os.path.dirname(os.path.abspath(path))
-        os.makedirs(directory, exist_ok=True)
-        fd, temporary = tempfile.mkstemp(dir=directory, prefix=".npg-", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(payload)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(temporary, path)
-        except BaseException:
-            os.unlink(temporary)
-            raise
+        with atomic.atomic_open(path) as f:
+            f.write(payload)
 
     def restore(self, path: str):
         with open(path, "rb") as f:
