@@ -129,9 +129,10 @@ def test_shipped_checkpoint_was_trained_on_the_current_tuples():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured: on the 250 held-out-grasp tuples the shipped model has 3/22 joints under 5% of "
-    "range, worst 24.6% (THJ2), no better than the mean reference pose (worst 24.0%); with 8 "
-    "training grasps per object the affordance -> pose map does not generalise. See issue 5."))
+    "measured (library of 13 Dec 01:45): on the 250 held-out-grasp tuples the shipped model has "
+    "1/22 joints under 5% of range, worst 29.0% (THJ2), worse than the mean reference pose "
+    "(worst 21.9%); with 8 training grasps per object the affordance -> pose map does not "
+    "generalise. See issue 5."))
 def test_shipped_checkpoint_meets_the_criterion_on_the_test_tuples():
     affordances, reference_poses, targets = _shipped_tuples("test")
     _, range_error = train_pose.joint_errors(PosePrior.load()(affordances, reference_poses), targets)
