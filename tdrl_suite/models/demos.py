@@ -5,7 +5,8 @@ the fingers, lifts, carries the object to the target and holds it there. It is
 *privileged*: it reads the object's ground-truth pose and the target from the
 physics (no perception), so it proves the tasks are solvable and produces state-action
 trajectories for demo-augmented training and behaviour cloning. It grasps with the
-object's top grasp from `grasps.TOP_GRASPS` (the hand yaw the arm reaches best) and
+object's top grasp from `grasps.TOP_GRASPS` (the hand yaw the arm reaches best; the
+hammer's grasp, and the side camera and hammer are taken from, are overridden below) and
 the power synergy `grasps.POWER_GRASP`; the mount is driven by `grasps.arm_control`
 through `grasps.ArmIK`.
 
@@ -36,6 +37,22 @@ APPROACH_STEPS, DESCEND_STEPS, SETTLE_STEPS, CLOSE_STEPS, CARRY_STEPS = 35, 20, 
 MAX_WAIT, ARRIVED = 15, 0.01
 HOVER_HEIGHT = 0.12  # Height above the grasp point at the end of the approach (m).
 REACHED = 0.005  # IK position error (m) below which a grasp point counts as reachable.
+# Demo-only overrides of `grasps.TOP_GRASPS` (the library's own grasps stay as they are).
+# Hammer: 3 cm from the centre of mass towards the head, 3.5 cm back along the fingers
+# (100 episodes, seed 0, with the side below: along 0 -> 0.50, 0.015 -> 0.65, 0.03 ->
+# 0.70, 0.045 -> 0.54; lateral -0.03 -> 0.46, -0.015 -> 0.70, -0.0075 -> 0.75, 0 ->
+# 0.63; forward -0.02 -> 0.68, -0.05 -> 0.66). The 2.4 cm handle still slips out of
+# the closed hand during the carry in most failures.
+DEMO_GRASPS = {"hammer": grasps.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)}
+# Which way round (of the pi symmetry) to take an asymmetric object: the preferred hand
+# yaw is the long axis' yaw + the grasp's yaw offset + this, clipped to the arm's
+# `grasps.YAW_RANGE` (turning by pi instead would align better, but measured worse).
+# Camera: lens (+y) towards the fingertips; with the lens on the thumb side 9 / 42
+# episodes failed, against 4 / 58 (0.87 -> 0.91). Hammer: head on the hand's -x side
+# (library grasp: 0.34 -> 0.45; the other side 0.20).
+PREFERRED_SIDE = {"camera": 0.0, "hammer": np.pi}
+# Camera: closing over 35 steps instead of 25 (0.91 -> 0.93).
+OBJECT_CLOSE_STEPS = {"camera": 35}
 
 def _smooth(fraction: float) -> float:
     """Minimum-jerk interpolation weight for `fraction` of a segment (clipped to [0, 1])."""
@@ -68,7 +85,15 @@ class ScriptedPolicy:
         del timestep
         physics = self._env.physics
         axis_yaw = object_long_axis_angle(physics, self._task.prop)
-        self.top_grasp, best_yaw = grasps.choose_top_grasp(self._task.object_name, axis_yaw)
+        name = self._task.object_name
+        self.top_grasp, best_yaw = grasps.choose_top_grasp(name, axis_yaw)
+        if name in DEMO_GRASPS:
+            self.top_grasp = DEMO_GRASPS[name]
+            best_yaw = grasps.feasible_yaw(axis_yaw + self.top_grasp.yaw_offset)
+        if name in PREFERRED_SIDE:
+            preferred = axis_yaw + self.top_grasp.yaw_offset + PREFERRED_SIDE[name]
+            best_yaw = float(np.clip(np.angle(np.exp(1j * preferred)), *grasps.YAW_RANGE))
+        self._close_steps = OBJECT_CLOSE_STEPS.get(name, CLOSE_STEPS)
         # Near the workspace's edge the arm cannot also turn the hand that far: give up
         # yaw (alignment) before position.
         for yaw in np.linspace(best_yaw, 0.0, 9):
@@ -109,9 +134,9 @@ class ScriptedPolicy:
                 self._enter("close")
             return self._grasp_point, grasps.PRESHAPE
         if phase == "close":
-            if t >= CLOSE_STEPS:
+            if t >= self._close_steps:
                 self._enter("carry")
-            s = min(1.0, t / (CLOSE_STEPS - 5))
+            s = min(1.0, t / (self._close_steps - 5))
             return self._grasp_point, grasps.PRESHAPE + s * (self._closed_pose - grasps.PRESHAPE)
         if self._carry_offset is None:
             # Carry the object (not the palm) to the target: keep the offset it has now.

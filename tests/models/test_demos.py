@@ -9,7 +9,7 @@ from tdrl_suite.models import demos
 # Success over 100 seeded episodes (seed 0), measured; below 0.9 the slow test is an
 # expected failure until the policy or the prop improves (see the issue 4 report).
 MEASURED_SUCCESS = {"relocate_apple": 1.0, "relocate_banana": 0.98, "relocate_light_bulb": 0.99,
-                    "relocate_camera": 0.87, "relocate_hammer": 0.34, "relocate_bottle": 0.95}
+                    "relocate_camera": 0.93, "relocate_hammer": 0.75, "relocate_bottle": 0.95}
 
 
 def _success_rate(task_name, num_episodes, seed):
@@ -29,7 +29,8 @@ def test_scripted_policy_relocates_the_apple_every_time():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("task_name", [
-    pytest.param(name, marks=pytest.mark.xfail(reason=f"measured {MEASURED_SUCCESS[name]:.2f}"))
+    pytest.param(name, marks=pytest.mark.xfail(
+        strict=True, reason=f"measured {MEASURED_SUCCESS[name]:.2f}"))
     if MEASURED_SUCCESS.get(name, 1.0) < 0.9 else name for name in tasks.ALL_TASKS])
 def test_scripted_policy_succeeds_in_90_percent_of_100_episodes(task_name):
     assert _success_rate(task_name, 100, seed=0) >= 0.9
