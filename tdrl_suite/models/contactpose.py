@@ -22,20 +22,36 @@ each finger joint to the origin of the body that joint rotates; tips to the `S_*
 sites). The residuals are wrist-to-joint vectors, as in dex-retargeting's vector
 retargeting: `human_k - human_wrist - (d + s R (adroit_k(q) - adroit_wrist))`. The
 offset d lets the wrist keypoint be as noisy as the others (with d = 0 its noise
-enters every vector: measured 3.4 vs 3.2 degrees mean error at 2 mm noise per axis);
-k = 0 gives the residual -d. The palm rotation R, a hand-size scale s, d and the 22
-finger angles q (inside the joint limits) are fitted together by
-`scipy.optimize.least_squares`, starting from a closed-form similarity fit (Umeyama
-1991) of the five points fixed in the palm. Forward kinematics runs on a private
-`MjData` of the hand model with the mount and wrist joints at zero; only the palm
-frame is used, so the mount pose does not matter. ADROIT is a right hand: left hands
-must be mirrored before retargeting.
+enters every vector: measured 2.66 vs 2.55 degrees mean error at 2 mm noise per
+axis); k = 0 gives the residual -d. The palm rotation R, a hand-size scale s, d and
+the 22 finger angles q are fitted together by `scipy.optimize.least_squares` with an
+analytic Jacobian, starting from a closed-form similarity fit (Umeyama 1991) of the
+five points fixed in the palm. q stays among the poses ADROIT can hold: inside the
+joint limits and the coupling tendons `T_*J1c`, which keep each finger's J0 within
+1.14 J1 +- 8 deg (`_CoupledCoordinates`). The fit's residuals estimate the keypoint
+noise, and a second fit adds a Gaussian prior weighted by that estimate: it matters
+where the keypoints say little (the 26 mm distal links; the thumb near THJ3 = 0,
+where THJ4 turns it about its own axis) and is nil on exact keypoints. Forward
+kinematics runs on a private `MjData` of the hand model with the mount and wrist
+joints at zero; only the palm frame is used, so the mount pose does not matter.
+ADROIT is a right hand: left hands (`hands[0]`) are mirrored across their own
+sagittal plane first (`mirror_hand`). Human DIPs flex about 2/3 as much as their
+PIPs, so bent human fingers land on the lower edge of ADROIT's coupling band.
 
-Measured on keypoints made by ADROIT's own kinematics (10 seeded poses uniform in the
-limits, hand 1.1x ADROIT): exact without noise; mean 2.3 deg (max 14.5) with 2 mm RMS
-noise per keypoint; 3.9 deg (max 24) with 2 mm per axis, mostly in the distal joints
-(26 mm segments); 5.1 deg (max 45) with no noise but bone lengths off by up to 15%,
-so human hands, whose proportions differ from ADROIT's, retarget less exactly.
+Measured on keypoints made by ADROIT's own kinematics (the tests' 50 seeded poses,
+uniform over what ADROIT can hold, hand 1.1x ADROIT, Gaussian noise on every
+keypoint): max 0.01 deg without noise; mean 1.70 deg (max 10.4) at 2 mm RMS per
+keypoint (1.15 mm per axis); 2.55 deg (max 13.3) at 2 mm per axis, 2.66 and 2.77 on
+two other sets of 50 seeds, worst in the thumb (2.5-4.9 deg per joint) and the J0s
+(2.0-3.1). Without the coupling and the prior the same readings gave 2.22 and 3.68
+(3.86, 3.89) deg. With bone lengths off by up to 15% (each finger body's offset scaled by
+U(0.85, 1.15)): 4.2 deg (max 23) without noise and 4.8 (max 24) at 2 mm per axis,
+against 4.7 and 6.1 before, so human hands, whose proportions differ from ADROIT's,
+retarget less exactly. About 12 ms of CPU per grasp at 2 mm noise (20 ms before,
+with finite differences). Tried and dropped, at 2 mm per axis: six starts (3.73 ->
+3.71 deg on poses uniform in the joint limits, for six times the time: the misses
+are noise, not local minima) and a soft_l1 loss (3.11 vs 2.89 deg with the coupling
+and no prior, and 0.27 deg off without noise).
 """
 
 import functools
@@ -202,27 +218,104 @@ def iter_grasps(root, intent="use", hand="right", frame=0) -> Iterator[Grasp]:
 # Retargeting.
 
 
+class _CoupledCoordinates:
+    """Finger angles from coordinates z in a box, so that the fit needs only bounds.
+
+    z is the finger pose except that each coupled J0 is replaced by u in [0, 1], its
+    place in the interval that its limits and the coupling tendon leave it given J1;
+    J1's upper limit is lowered to where that interval closes (1.50 instead of 1.571).
+    """
+
+    def __init__(self, couplings, ranges):
+        self.low, self.high = joints.FINGER_JOINT_RANGES.T.copy()
+        proximal, distal = [], []
+        for row in couplings:
+            first, second = np.flatnonzero(row)  # J1 comes before J0 in FINGER_JOINTS
+            proximal.append(first)
+            distal.append(second)
+        self._proximal, self._distal = np.array(proximal), np.array(distal)
+        rows = np.arange(len(couplings))
+        # J0's tendon interval given J1 is offsets + slope J1.
+        self._slope = -couplings[rows, self._proximal] / couplings[rows, self._distal]
+        self._offsets = np.sort(ranges / couplings[rows, self._distal][:, None], axis=1)
+        self._distal_range = joints.FINGER_JOINT_RANGES[self._distal].copy()
+        closes = (self._distal_range[:, [1, 0]] - self._offsets) / self._slope[:, None]
+        self.low[self._proximal] = np.maximum(self.low[self._proximal], closes.min(axis=1))
+        self.high[self._proximal] = np.minimum(self.high[self._proximal], closes.max(axis=1))
+        self.low[self._distal], self.high[self._distal] = 0.0, 1.0
+
+    def pose(self, z):
+        """Finger angles (22,) for coordinates z, and their (22, 22) derivative."""
+        pose, derivative = z.copy(), np.eye(len(z))
+        tendon = self._offsets + (self._slope * z[self._proximal])[:, None]
+        low = np.maximum(tendon[:, 0], self._distal_range[:, 0])
+        high = np.minimum(tendon[:, 1], self._distal_range[:, 1])
+        fraction = z[self._distal]
+        pose[self._distal] = low + fraction * (high - low)
+        d_low = np.where(tendon[:, 0] > self._distal_range[:, 0], self._slope, 0.0)
+        d_high = np.where(tendon[:, 1] < self._distal_range[:, 1], self._slope, 0.0)
+        derivative[self._distal, self._proximal] = d_low + fraction * (d_high - d_low)
+        derivative[self._distal, self._distal] = high - low
+        return pose, derivative
+
+
 class _AdroitKinematics:
-    """Forward kinematics of the 21 ADROIT keypoints, in the palm frame."""
+    """Forward kinematics of the 21 ADROIT keypoints in the palm frame, and its Jacobian."""
 
     def __init__(self):
         physics = mjcf.Physics.from_mjcf_model(hand_module.AdroitHand().mjcf_model)
-        self._model = physics.model.ptr
-        self._data = mujoco.MjData(self._model)
-        self._finger_qpos = np.array([
-            self._model.joint(name).qposadr[0] for name in joints.FINGER_JOINTS])
-        self._palm = self._model.body("palm").id
-        self._bodies, self._sites, self._slots = [], [], []
+        self._model = model = physics.model.ptr
+        self._data = mujoco.MjData(model)
+        self._joints = np.array([model.joint(name).id for name in joints.FINGER_JOINTS])
+        self._finger_qpos = model.jnt_qposadr[self._joints]
+        self._palm = model.body("palm").id
+        bodies, self._bodies, self._sites = [], [], []
         for slot, (kind, name) in enumerate(ADROIT_KEYPOINTS):
             if kind == "body":
-                self._bodies.append((slot, self._model.body(name).id))
+                self._bodies.append((slot, model.body(name).id))
+                bodies.append(model.body(name).id)
             else:
-                self._sites.append((slot, self._model.site(name).id))
+                self._sites.append((slot, model.site(name).id))
+                bodies.append(model.site_bodyid[model.site(name).id])
         self._body_slots, self._body_ids = map(np.array, zip(*self._bodies))
         self._site_slots, self._site_ids = map(np.array, zip(*self._sites))
+        # moves[k, j]: keypoint k is on a body below finger joint j (all joints are hinges).
+        self._moves = np.zeros((NUM_KEYPOINTS, len(self._joints)), bool)
+        for k, body in enumerate(bodies):
+            while body > 0:
+                self._moves[k] |= model.jnt_bodyid[self._joints] == body
+                body = model.body_parentid[body]
+        self.coordinates = _CoupledCoordinates(*self._couplings(model))
 
-    def keypoints(self, finger_pose):
-        """(21, 3) ADROIT keypoints in the palm frame for finger angles (22,)."""
+    def _couplings(self, model):
+        """(c, 22) coefficients and (c, 2) ranges of the limited tendons that bind.
+
+        A tendon binds when the joint limits alone would let it leave its range: in
+        ADROIT only the four `T_*J1c`, which hold each finger's J0 to 1.14 J1 +- 8 deg
+        (the simulated hand enforces them).
+        """
+        index = {joint: i for i, joint in enumerate(self._joints)}
+        rows, ranges = [], []
+        for tendon in range(model.ntendon):
+            row = np.zeros(len(self._joints))
+            first = model.tendon_adr[tendon]
+            for wrap in range(first, first + model.tendon_num[tendon]):
+                if (model.wrap_type[wrap] == mujoco.mjtWrap.mjWRAP_JOINT
+                        and model.wrap_objid[wrap] in index):
+                    row[index[model.wrap_objid[wrap]]] = model.wrap_prm[wrap]
+            low, high = row * joints.FINGER_JOINT_RANGES.T
+            reach = np.minimum(low, high).sum(), np.maximum(low, high).sum()
+            lower, upper = model.tendon_range[tendon]
+            if model.tendon_limited[tendon] and (lower > reach[0] or upper < reach[1]):
+                rows.append(row)
+                ranges.append((lower, upper))
+        return np.array(rows), np.array(ranges)
+
+    def keypoints(self, finger_pose, jacobian=False):
+        """(21, 3) ADROIT keypoints in the palm frame for finger angles (22,).
+
+        With `jacobian`, also their (21, 3, 22) derivative, axis x (point - anchor).
+        """
         self._data.qpos[:] = 0.0
         self._data.qpos[self._finger_qpos] = finger_pose
         mujoco.mj_kinematics(self._model, self._data)
@@ -230,7 +323,14 @@ class _AdroitKinematics:
         world[self._body_slots] = self._data.xpos[self._body_ids]
         world[self._site_slots] = self._data.site_xpos[self._site_ids]
         palm_rotation = self._data.xmat[self._palm].reshape(3, 3)
-        return (world - self._data.xpos[self._palm]) @ palm_rotation
+        origin = self._data.xpos[self._palm]
+        points = (world - origin) @ palm_rotation
+        if not jacobian:
+            return points
+        axes = self._data.xaxis[self._joints] @ palm_rotation
+        anchors = (self._data.xanchor[self._joints] - origin) @ palm_rotation
+        derivative = np.cross(axes, points[:, None] - anchors) * self._moves[..., None]
+        return points, derivative.transpose(0, 2, 1)
 
 
 @functools.lru_cache(maxsize=1)
@@ -246,6 +346,24 @@ def adroit_keypoints(finger_pose):
     return _kinematics().keypoints(finger_pose)
 
 
+def mirror_hand(keypoints):
+    """A hand's 21 keypoints reflected across its own sagittal plane (left <-> right).
+
+    The plane goes through the wrist, along wrist -> middle MCP and across the
+    index MCP -> ring MCP direction (both fixed in ADROIT's palm; the little MCP moves
+    with LFJ4), so the mirrored hand stays where the original was, palm facing the
+    same way.
+    """
+    keypoints = np.asarray(keypoints, dtype=float)
+    wrist = keypoints[0]
+    forward = keypoints[9] - wrist
+    forward /= np.linalg.norm(forward)
+    lateral = keypoints[5] - keypoints[13]
+    lateral -= (lateral @ forward) * forward
+    lateral /= np.linalg.norm(lateral)
+    return keypoints - 2.0 * np.outer((keypoints - wrist) @ lateral, lateral)
+
+
 def _similarity_fit(source, target):
     """s, R minimising |target - mean - s R (source - mean)| (Umeyama 1991)."""
     source = source - source.mean(axis=0)
@@ -257,42 +375,108 @@ def _similarity_fit(source, target):
     return scale, rotation
 
 
-def retarget(keypoints, max_nfev=200) -> Retargeted:
+def _right_jacobian(rotvec):
+    """J with Exp(w + d) = Exp(w) Exp(J d) to first order (right Jacobian of SO(3))."""
+    angle = np.linalg.norm(rotvec)
+    hat = np.cross(np.eye(3), rotvec)  # hat @ v = rotvec x v
+    if angle < 1e-6:
+        return np.eye(3) - 0.5 * hat
+    return (np.eye(3) - (1.0 - np.cos(angle)) / angle ** 2 * hat
+            + (angle - np.sin(angle)) / angle ** 3 * hat @ hat)
+
+
+class _Fit:
+    """Residuals and Jacobian of the retargeting least squares.
+
+    x = (rotation vector w, log scale, wrist offset d, finger coordinates z): the palm
+    rotation is R0 Exp(w) and the scale s0 e^x3 around the similarity fit (R0, s0); z
+    gives the finger angles (`_CoupledCoordinates`). With `prior_weight`, z also pulls
+    towards the middle of its box, prior_weight per box width.
+    """
+    num_placement = 7
+
+    def __init__(self, keypoints, kinematics):
+        self._kinematics, self._coordinates = kinematics, kinematics.coordinates
+        self._human_vectors = keypoints - keypoints[0]
+        low, high = self._coordinates.low, self._coordinates.high
+        self._middle, self._width = 0.5 * (low + high), high - low
+        fixed = list(PALM_FIXED_KEYPOINTS)
+        start_pose, _ = self._coordinates.pose(self._middle)
+        self._start_scale, self._start_rotation = _similarity_fit(
+            kinematics.keypoints(start_pose)[fixed], keypoints[fixed])
+        self.x0 = np.concatenate([np.zeros(self.num_placement), self._middle])
+        self.bounds = (np.concatenate([np.full(self.num_placement, -np.inf), low]),
+                       np.concatenate([np.full(self.num_placement, np.inf), high]))
+        self.prior_weight = 0.0
+
+    def placement(self, x):
+        """Palm rotation, hand scale and wrist offset of x."""
+        rotation = self._start_rotation @ Rotation.from_rotvec(x[:3]).as_matrix()
+        return rotation, self._start_scale * np.exp(x[3]), x[4:7]
+
+    def pose(self, x):
+        return self._coordinates.pose(x[self.num_placement:])[0]
+
+    def residuals(self, x):
+        """21 x 3 keypoint residuals, then 22 prior residuals."""
+        rotation, scale, wrist_offset = self.placement(x)
+        # ADROIT keypoint 0 is the palm origin, so palm-frame points are the vectors.
+        adroit_vectors = scale * self._kinematics.keypoints(self.pose(x)) @ rotation.T
+        prior = self.prior_weight * (x[self.num_placement:] - self._middle) / self._width
+        return np.concatenate([(self._human_vectors - wrist_offset - adroit_vectors).ravel(),
+                               prior])
+
+    def jacobian(self, x):
+        rotation, scale, _ = self.placement(x)
+        pose, d_pose = self._coordinates.pose(x[self.num_placement:])
+        points, d_points = self._kinematics.keypoints(pose, jacobian=True)
+        rows = np.zeros((NUM_KEYPOINTS, 3, x.size))
+        # d(R0 Exp(w) p)/dw_i = -R (p x J_r(w)[:, i]), and the residual has -s R p.
+        d_rotation = scale * np.cross(points[:, None], _right_jacobian(x[:3]).T) @ rotation.T
+        rows[:, :, :3] = d_rotation.transpose(0, 2, 1)
+        rows[:, :, 3] = -scale * points @ rotation.T
+        rows[:, :, 4:7] = -np.eye(3)
+        rows[:, :, self.num_placement:] = -scale * rotation @ d_points @ d_pose
+        prior = np.zeros((len(self._width), x.size))
+        prior[:, self.num_placement:] = np.diag(self.prior_weight / self._width)
+        return np.vstack([rows.reshape(-1, x.size), prior])
+
+    def solve(self, x0, max_nfev):
+        return optimize.least_squares(self.residuals, x0, jac=self.jacobian,
+                                      bounds=self.bounds, max_nfev=max_nfev)
+
+
+def retarget(keypoints, hand="right", max_nfev=200) -> Retargeted:
     """ADROIT finger angles whose wrist-to-joint vectors best match `keypoints` (21, 3).
 
-    Deterministic: a fixed start (the joint ranges' midpoints and the palm's
-    similarity fit) and a deterministic solver.
+    A left hand is mirrored first (`mirror_hand`); the palm pose returned is then the
+    right-handed ADROIT's, at the left hand's place. Deterministic: a fixed start
+    (the middle of the coordinate box and the palm's similarity fit) and a
+    deterministic solver.
     """
     keypoints = np.asarray(keypoints, dtype=float)
     if keypoints.shape != (NUM_KEYPOINTS, 3) or not np.all(np.isfinite(keypoints)):
         raise ValueError(f"keypoints must be finite with shape (21, 3), got {keypoints.shape}")
-    kinematics = _kinematics()
-    human_vectors = keypoints - keypoints[0]
+    if hand not in HANDS:
+        raise ValueError(f"unknown hand {hand!r}, expected one of {HANDS}")
+    if hand == "left":
+        keypoints = mirror_hand(keypoints)
+    fit = _Fit(keypoints, _kinematics())
+    # The plain fit's residuals estimate the keypoint noise sigma; the fit is then
+    # redone with a Gaussian prior on each coordinate, with the variance of a uniform
+    # over its box (width^2 / 12): at noise sigma it weighs sigma sqrt(12) per width.
+    # It steadies the short distal links and the thumb near its THJ3 = 0 singularity,
+    # and vanishes on exact keypoints.
+    num_residuals = 3 * NUM_KEYPOINTS
+    first = fit.solve(fit.x0, max_nfev)
+    sigma = np.sqrt(np.sum(first.fun[:num_residuals] ** 2) / (num_residuals - fit.x0.size))
+    fit.prior_weight = sigma * np.sqrt(12.0)
+    solution = fit.solve(first.x, max_nfev)
+    rotation, scale, wrist_offset = fit.placement(solution.x)
     low, high = joints.FINGER_JOINT_RANGES.T
-    start_pose = 0.5 * (low + high)
-    fixed = list(PALM_FIXED_KEYPOINTS)
-    start_scale, start_rotation = _similarity_fit(
-        kinematics.keypoints(start_pose)[fixed], keypoints[fixed])
-    num_placement = 7  # rotation vector, log scale, wrist offset
-
-    def placement(x):
-        rotation = start_rotation @ Rotation.from_rotvec(x[:3]).as_matrix()
-        return rotation, start_scale * np.exp(x[3]), x[4:7]
-
-    def residuals(x):
-        rotation, scale, wrist_offset = placement(x)
-        # ADROIT keypoint 0 is the palm origin, so palm-frame points are the vectors.
-        adroit_vectors = scale * kinematics.keypoints(x[num_placement:]) @ rotation.T
-        return (human_vectors - wrist_offset - adroit_vectors).ravel()
-
-    x0 = np.concatenate([np.zeros(num_placement), start_pose])
-    bounds = (np.concatenate([np.full(num_placement, -np.inf), low]),
-              np.concatenate([np.full(num_placement, np.inf), high]))
-    solution = optimize.least_squares(residuals, x0, bounds=bounds, max_nfev=max_nfev)
-    rotation, scale, wrist_offset = placement(solution.x)
-    errors = np.linalg.norm(solution.fun.reshape(-1, 3), axis=1)
+    errors = np.linalg.norm(solution.fun[:num_residuals].reshape(-1, 3), axis=1)
     return Retargeted(
-        finger_pose=np.clip(solution.x[num_placement:], low, high),
+        finger_pose=np.clip(fit.pose(solution.x), low, high),
         palm_rotation=rotation,
         palm_position=keypoints[0] + wrist_offset,
         scale=float(scale),

@@ -4,6 +4,13 @@ Fixtures: known finger angles -> MuJoCo forward kinematics of the hand (computed
 with named indexing, independently of the module) -> 21 keypoints in ContactPose
 order, placed in an object frame with a hand-size scale, plus noise -> written as
 `full<p>_<intent>/<object>/annotations.json`.
+
+The angles are drawn uniformly over the poses ADROIT can hold: inside its joint
+limits and the ranges of its limited tendons. Drawn inside the joint limits alone,
+most poses break the `T_*J1c` tendons that tie each finger's J0 to 1.14 J1 +- 8 deg,
+which the simulated hand enforces (commanded J1 = 0, J0 = 1.5 it settles at 0.65,
+0.93). The noise is Gaussian, independent per keypoint and axis, on all 21 keypoints
+(the wrist too).
 """
 
 import json
@@ -27,9 +34,11 @@ _POINTS = [("body", "palm")] + [
     ) + [("site", f"S_{finger}tip")]
 ]
 _LOW, _HIGH = joints.FINGER_JOINT_RANGES.T
-# 2 mm RMS displacement per keypoint.
-_NOISE_PER_AXIS = 0.002 / np.sqrt(3.0)
-_NUM_POSES = 10
+# The issue's "2 mm" keypoint noise, read two ways: 2 mm RMS displacement per keypoint,
+# and the harder 2 mm standard deviation per axis (3.5 mm RMS displacement).
+_NOISE_RMS_2MM = 0.002 / np.sqrt(3.0)
+_NOISE_PER_AXIS_2MM = 0.002
+_NUM_POSES = 50
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +58,33 @@ def _palm_keypoints(physics, finger_pose):
     return (world - physics.named.data.xpos["palm"]) @ palm_rotation
 
 
-def _object_frame_keypoints(physics, finger_pose, seed, noise=_NOISE_PER_AXIS):
+def _tendons_out_of_range(physics, finger_pose, tolerance=0.0):
+    """Ids of the limited tendons whose length `finger_pose` puts outside their range."""
+    physics.data.qpos[:] = 0.0
+    physics.named.data.qpos[list(joints.FINGER_JOINTS)] = finger_pose
+    physics.forward()
+    length, (lower, upper) = physics.data.ten_length, physics.model.tendon_range.T
+    outside = (length < lower - tolerance) | (length > upper + tolerance)
+    return np.flatnonzero(physics.model.tendon_limited.astype(bool) & outside)
+
+
+def _reachable_pose(physics, rng):
+    """Finger angles uniform over the poses ADROIT can hold (see the module docstring).
+
+    Rejection sampling: the joints of every tendon out of range are drawn again.
+    """
+    model = physics.model
+    finger_joints = [model.name2id(name, "joint") for name in joints.FINGER_JOINTS]
+    pose = rng.uniform(_LOW, _HIGH)
+    while (outside := _tendons_out_of_range(physics, pose)).size:
+        redraw = [finger_joints.index(model.wrap_objid[wrap]) for tendon in outside
+                  for wrap in range(model.tendon_adr[tendon],
+                                    model.tendon_adr[tendon] + model.tendon_num[tendon])]
+        pose[redraw] = rng.uniform(_LOW[redraw], _HIGH[redraw])
+    return pose
+
+
+def _object_frame_keypoints(physics, finger_pose, seed, noise=_NOISE_PER_AXIS_2MM):
     """Keypoints as a hand 1.1x ADROIT's size would give them in a random object frame."""
     rng = np.random.default_rng(seed)
     rotation = Rotation.random(random_state=seed).as_matrix()
@@ -78,13 +113,17 @@ def _write_grasp(root, participant, intent, object_name, right=None, left=None,
     return path
 
 
-def test_round_trip_recovers_finger_angles(physics, tmp_path):
+# Measured over these 50 poses: mean 1.70 deg (max 10.4) at 2 mm RMS, 2.55 deg (max
+# 13.3) at 2 mm per axis; 2.66 and 2.77 deg per axis on two other sets of 50 seeds.
+@pytest.mark.parametrize("noise", [_NOISE_RMS_2MM, _NOISE_PER_AXIS_2MM],
+                         ids=["2mm_rms", "2mm_per_axis"])
+def test_round_trip_recovers_finger_angles(physics, tmp_path, noise):
     truths = {}
     for seed in range(_NUM_POSES):
-        finger_pose = np.random.default_rng(100 + seed).uniform(_LOW, _HIGH)
+        finger_pose = _reachable_pose(physics, np.random.default_rng(100 + seed))
         truths[(seed + 1, f"object{seed}")] = finger_pose
         _write_grasp(tmp_path, seed + 1, "use", f"object{seed}",
-                     right=_object_frame_keypoints(physics, finger_pose, seed))
+                     right=_object_frame_keypoints(physics, finger_pose, seed, noise))
     grasps = list(contactpose.iter_grasps(tmp_path, intent="use", hand="right"))
     assert [(g.participant, g.object_name) for g in grasps] == list(truths)
 
@@ -92,17 +131,19 @@ def test_round_trip_recovers_finger_angles(physics, tmp_path):
     for grasp in grasps:
         result = contactpose.retarget(grasp.keypoints)
         assert np.all(result.finger_pose >= _LOW) and np.all(result.finger_pose <= _HIGH)
-        assert result.scale == pytest.approx(1.1, abs=0.02)
-        assert result.rms_error < 0.004
+        assert _tendons_out_of_range(physics, result.finger_pose, tolerance=1e-9).size == 0
+        # Measured: the fitted scale's standard deviation is 4.9 x the noise (per axis).
+        assert result.scale == pytest.approx(1.1, abs=20.0 * noise)
+        assert result.rms_error < 2.0 * noise * np.sqrt(3.0)
         errors.append(np.abs(result.finger_pose - truths[grasp.participant, grasp.object_name]))
     errors = np.degrees(errors)
-    print(f"retargeting error over {_NUM_POSES} poses: mean {errors.mean():.2f} deg, "
-          f"max {errors.max():.2f} deg")
+    print(f"retargeting error over {_NUM_POSES} poses, {noise * 1e3:.2f} mm per axis: "
+          f"mean {errors.mean():.2f} deg, max {errors.max():.2f} deg")
     assert errors.mean() < 3.0
 
 
 def test_retarget_is_exact_without_noise_and_deterministic(physics):
-    finger_pose = np.random.default_rng(7).uniform(_LOW, _HIGH)
+    finger_pose = _reachable_pose(physics, np.random.default_rng(7))
     keypoints = _object_frame_keypoints(physics, finger_pose, seed=7, noise=0.0)
     first, second = contactpose.retarget(keypoints), contactpose.retarget(keypoints)
     np.testing.assert_allclose(first.finger_pose, finger_pose, atol=np.radians(0.1))
@@ -110,14 +151,57 @@ def test_retarget_is_exact_without_noise_and_deterministic(physics):
     np.testing.assert_allclose(first.palm_position, keypoints[0], atol=1e-4)
 
 
+def test_fit_jacobian_matches_finite_differences(physics):
+    """The analytic Jacobian (kinematics, palm rotation, coupled coordinates, prior)."""
+    rng = np.random.default_rng(3)
+    kinematics = contactpose._kinematics()
+    keypoints = _object_frame_keypoints(physics, _reachable_pose(physics, rng), seed=3)
+    fit = contactpose._Fit(keypoints, kinematics)
+    fit.prior_weight = 0.01
+    coordinates = kinematics.coordinates
+    for rotation_scale in (0.0, 0.5):  # the right Jacobian's small-angle branch, then not
+        x = np.concatenate([rng.normal(0.0, rotation_scale, 3), rng.normal(0.0, 0.1, 4),
+                            rng.uniform(coordinates.low, coordinates.high)])
+        steps = np.eye(x.size) * 1e-7
+        numeric = np.stack([fit.residuals(x + step) - fit.residuals(x - step)
+                            for step in steps], -1) / 2e-7
+        np.testing.assert_allclose(fit.jacobian(x), numeric, atol=1e-8)
+
+
+def test_left_hand_is_mirrored_onto_adroit(physics, tmp_path):
+    finger_pose = _reachable_pose(physics, np.random.default_rng(11))
+    right = _object_frame_keypoints(physics, finger_pose, seed=11, noise=0.0)
+    mirror = np.diag([-1.0, 1.0, 1.0])  # the object's x = 0 plane
+    left = right @ mirror  # the same grasp made with a left hand
+    path = _write_grasp(tmp_path, 4, "use", "mug", left=left)
+    grasp = contactpose.load_grasp(path, hand="left")
+    result = contactpose.retarget(grasp.keypoints, hand=grasp.hand)
+    np.testing.assert_allclose(result.finger_pose, finger_pose, atol=np.radians(0.1))
+    assert result.rms_error < 1e-5
+    # ADROIT sits where the left hand was, its palm normal (palm y axis) the left palm's.
+    np.testing.assert_allclose(result.palm_position, left[0], atol=1e-4)
+    right_palm = contactpose.retarget(right).palm_rotation
+    np.testing.assert_allclose(result.palm_rotation[:, 1], mirror @ right_palm[:, 1], atol=1e-4)
+    # Fitted as a right hand, the left hand's keypoints leave centimetre residuals.
+    assert contactpose.retarget(grasp.keypoints).rms_error > 0.005
+    np.testing.assert_allclose(contactpose.mirror_hand(contactpose.mirror_hand(left)), left)
+    with pytest.raises(ValueError, match="unknown hand"):
+        contactpose.retarget(left, hand="both")
+
+
 def test_retarget_clamps_to_joint_limits(physics):
-    """A pose past ADROIT's limits (hyperextended index, spread ring) maps onto them."""
-    index_flexion, ring_spread = (joints.FINGER_JOINTS.index(n) for n in ("FFJ2", "RFJ3"))
+    """A pose past ADROIT's limits (hyperextended index, spread ring, straight middle
+    DIP under a bent PIP) maps onto them."""
+    index_flexion, ring_spread, middle_pip, middle_dip = (
+        joints.FINGER_JOINTS.index(n) for n in ("FFJ2", "RFJ3", "MFJ1", "MFJ0"))
     beyond = 0.5 * (_LOW + _HIGH)
     beyond[index_flexion] = _LOW[index_flexion] - 0.4
     beyond[ring_spread] = _LOW[ring_spread] - 0.3
+    beyond[middle_pip], beyond[middle_dip] = 1.2, 0.0
+    assert _tendons_out_of_range(physics, beyond).size
     result = contactpose.retarget(_object_frame_keypoints(physics, beyond, 3, noise=0.0))
     assert np.all(result.finger_pose >= _LOW) and np.all(result.finger_pose <= _HIGH)
+    assert _tendons_out_of_range(physics, result.finger_pose, tolerance=1e-9).size == 0
     for joint in (index_flexion, ring_spread):
         assert result.finger_pose[joint] < _LOW[joint] + np.radians(1.0)
 
