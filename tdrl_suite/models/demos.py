@@ -6,7 +6,7 @@ the fingers, lifts, carries the object to the target and holds it there. It is
 physics (no perception), so it proves the tasks are solvable and produces state-action
 trajectories for demo-augmented training and behaviour cloning. It grasps with the
 object's top grasp from `grasps.TOP_GRASPS` (the hand yaw the arm reaches best; the
-hammer's grasp, and the side camera and hammer are taken from, are overridden below) and
+hammer's grasps, and the side the camera is taken from, are overridden below) and
 the power synergy `grasps.POWER_GRASP`; the mount is driven by `grasps.arm_control`
 through `grasps.ArmIK`.
 
@@ -37,22 +37,38 @@ APPROACH_STEPS, DESCEND_STEPS, SETTLE_STEPS, CLOSE_STEPS, CARRY_STEPS = 35, 20, 
 MAX_WAIT, ARRIVED = 15, 0.01
 HOVER_HEIGHT = 0.12  # Height above the grasp point at the end of the approach (m).
 REACHED = 0.005  # IK position error (m) below which a grasp point counts as reachable.
-# Demo-only overrides of `grasps.TOP_GRASPS` (the library's own grasps stay as they are).
-# Hammer: 3 cm from the centre of mass towards the head, 3.5 cm back along the fingers
-# (100 episodes, seed 0, with the side below: along 0 -> 0.50, 0.015 -> 0.65, 0.03 ->
-# 0.70, 0.045 -> 0.54; lateral -0.03 -> 0.46, -0.015 -> 0.70, -0.0075 -> 0.75, 0 ->
-# 0.63; forward -0.02 -> 0.68, -0.05 -> 0.66). The 2.4 cm handle still slips out of
-# the closed hand during the carry in most failures.
-DEMO_GRASPS = {"hammer": grasps.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)}
+# Demo-only overrides of `grasps.TOP_GRASPS` (the library's own grasps stay as they are):
+# candidates in order of preference, each yaw offset taken as it is (not modulo pi: the
+# object's two ends differ); the first the arm reaches at exactly that hand yaw wins.
+# Hammer: the handle diagonal across the palm, at whichever of the four diagonals the
+# arm reaches (they are 90 degrees apart and `grasps.YAW_RANGE` spans 2.15 rad; the
+# arm reached two exactly in none of 30 episodes, so their order does not matter).
+# The former single grasp across the handle, head on the hand's -x side, had its yaw
+# clipped by up to 90 degrees in most episodes and slipped out: 0.75 (seed 0), 0.79
+# (seed 1); taking the other side when clipped by > 0, 0.6 or 1 rad: 0.67, 0.67, 0.63.
+# Success by hand yaw - handle yaw (100 episodes, seed 0, counting only the 15-34 in
+# which the arm reaches that yaw exactly): 0 -> 0.32, +-22.5 -> 1.00 / 0.61, +-45 ->
+# 1.00 / 0.97, +-67.5 -> 0.50 / 0.94, +-90 -> 0.11 / 0.77, +-112.5 -> 0.26 / 0.83,
+# +-135 -> 1.00 / 0.96, +-157.5 -> 1.00 / 0.68, 180 -> 0.86. The four diagonals: 0.95
+# (seed 0), 0.98 (seed 1), 0.99 (seed 2); 3 of the 5 failures on seed 0 are objects at
+# the far edge (y > 0.3), where no diagonal is reachable. Offsets: 3 cm from the centre
+# of mass towards the head (seeds 0 / 2: along 0 -> 0.49 / 0.57, 0.015 -> 0.80 / 0.80,
+# 0.025 -> 0.96 / 0.96, 0.035 -> 0.95 / 0.98, 0.04 -> 0.96 / 0.99), 3.5 cm back along
+# the fingers (-0.02 -> 0.96 / 0.99), 0.75 cm to the thumb side (0 -> 0.94 / 0.96).
+# A tighter wrap (finger J0-J2 closed to 1.6 rad, the ctrl limit) did not help: 0.95 /
+# 1.00 (with the former grasp: 0.79).
+_HAMMER = grasps.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)
+DEMO_GRASPS = {"hammer": tuple(_HAMMER._replace(yaw_offset=np.radians(offset))
+                               for offset in (45, 135, -45, -135))}
 # Which way round (of the pi symmetry) to take an asymmetric object: the preferred hand
 # yaw is the long axis' yaw + the grasp's yaw offset + this, clipped to the arm's
 # `grasps.YAW_RANGE` (turning by pi instead would align better, but measured worse).
 # Camera: lens (+y) towards the fingertips; with the lens on the thumb side 9 / 42
-# episodes failed, against 4 / 58 (0.87 -> 0.91). Hammer: head on the hand's -x side
-# (library grasp: 0.34 -> 0.45; the other side 0.20).
-PREFERRED_SIDE = {"camera": 0.0, "hammer": np.pi}
+# episodes failed, against 4 / 58 (0.87 -> 0.91).
+PREFERRED_SIDE = {"camera": 0.0}
 # Camera: closing over 35 steps instead of 25 (0.91 -> 0.93).
 OBJECT_CLOSE_STEPS = {"camera": 35}
+
 
 def _smooth(fraction: float) -> float:
     """Minimum-jerk interpolation weight for `fraction` of a segment (clipped to [0, 1])."""
@@ -88,8 +104,7 @@ class ScriptedPolicy:
         name = self._task.object_name
         self.top_grasp, best_yaw = grasps.choose_top_grasp(name, axis_yaw)
         if name in DEMO_GRASPS:
-            self.top_grasp = DEMO_GRASPS[name]
-            best_yaw = grasps.feasible_yaw(axis_yaw + self.top_grasp.yaw_offset)
+            self.top_grasp, best_yaw = self._choose_demo_grasp(DEMO_GRASPS[name], axis_yaw)
         if name in PREFERRED_SIDE:
             preferred = axis_yaw + self.top_grasp.yaw_offset + PREFERRED_SIDE[name]
             best_yaw = float(np.clip(np.angle(np.exp(1j * preferred)), *grasps.YAW_RANGE))
@@ -108,6 +123,29 @@ class ScriptedPolicy:
         self._current_yaw = 0.0
         self._joint_targets = np.zeros(grasps.NUM_PLACEMENT_JOINTS)
         self._step, self._phase, self._phase_start = 0, "approach", 0
+
+    def _choose_demo_grasp(self, candidates, axis_yaw):
+        """(grasp, hand yaw): the first of `candidates` (`DEMO_GRASPS`) that the arm
+        reaches at exactly its yaw offset, else the one it reaches nearest to it."""
+        physics = self._env.physics
+        best = None
+        for grasp in candidates:
+            exact = float(np.angle(np.exp(1j * (axis_yaw + grasp.yaw_offset))))
+            clipped = float(np.clip(exact, *grasps.YAW_RANGE))
+            yaw = 0.0
+            for candidate_yaw in np.linspace(clipped, 0.0, 9):
+                grasp_point = (self._task.object_position(physics)
+                               + grasps.grasp_site_offset(grasp, axis_yaw, candidate_yaw))
+                if self._ik.position_error(self._ik.solve(grasp_point, candidate_yaw),
+                                           grasp_point) < REACHED:
+                    yaw = float(candidate_yaw)
+                    break
+            error = abs(np.angle(np.exp(1j * (yaw - exact))))
+            if error < 1e-9:
+                return grasp, yaw
+            if best is None or error < best[2]:
+                best = (grasp, yaw, error)
+        return best[0], best[1]
 
     def _enter(self, phase):
         self._phase, self._phase_start = phase, self._step + 1
@@ -192,9 +230,9 @@ class Demonstrations:
     success: np.ndarray
 
     def save(self, path) -> None:
-        arrays = dict(schema_version=np.array(SCHEMA_VERSION), task_name=np.array(self.task_name),
-                      seed=np.array(self.seed), actions=self.actions, rewards=self.rewards,
-                      success=self.success)
+        arrays = {"schema_version": np.array(SCHEMA_VERSION), "task_name": np.array(self.task_name),
+                  "seed": np.array(self.seed), "actions": self.actions, "rewards": self.rewards,
+                  "success": self.success}
         arrays.update({f"observations/{name}": value for name, value in self.observations.items()})
         with atomic.atomic_open(path) as file:
             np.savez_compressed(file, **arrays)
