@@ -1,10 +1,10 @@
-"""Pose transformer: training time to the paper's criterion, and inference latency.
+"""Pose transformer: training time of the shipped recipe, and inference latency.
 
     python -m bench.pose [--tuples tdrl_suite.models.pose_dataset:load_tuples] [--calls 2000]
 
 Trains the default model exactly as ``python -m launch.train_pose`` does (same configs, 5%
-validation split, seed 0) and reports wall and process-CPU seconds to the criterion (every
-joint's validation RMSE < 5% of its range), compilation included. Then times
+validation split, seed 0) and reports wall and process-CPU seconds until it stops (every
+joint's validation RMSE < 5% of its range, or the step budget), compilation included. Then times
 ``PosePrior.__call__`` on one example and on a batch of 64, after warm-up (medians over
 ``--calls`` calls), and the jitted network alone, without the prior's input checks.
 """

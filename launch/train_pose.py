@@ -26,6 +26,11 @@ _MAX_STEPS = flags.DEFINE_integer("max_steps", train_pose.TrainConfig.max_steps,
 _BATCH_SIZE = flags.DEFINE_integer("batch_size", train_pose.TrainConfig.batch_size, "Minibatch size.")
 _VAL_FRACTION = flags.DEFINE_float("val_fraction", 0.05, "Training tuples held out for validation.")
 _NUM_HEADS = flags.DEFINE_integer("num_heads", PoseTransformerConfig.num_heads, "Attention heads.")
+_AFFORDANCE_NOISE = flags.DEFINE_list(
+    "affordance_noise", [str(v) for v in train_pose.TrainConfig.affordance_noise],
+    "Std of the noise added to training affordances: 6 values (m, m, m, rad, rad, rad).")
+_RESIDUAL = flags.DEFINE_bool("residual", PoseTransformerConfig.residual,
+                              "Read out a correction to the mean reference pose.")
 _FF_DIM = flags.DEFINE_integer("ff_dim", PoseTransformerConfig.ff_dim, "Feed-forward width.")
 
 
@@ -34,10 +39,12 @@ def main(argv):
     tuples = train_pose.check_tuples(train_pose.load_tuple_source(_TUPLES.value)("train"))
     train_tuples, val_tuples = train_pose.split_validation(tuples, _VAL_FRACTION.value, _SEED.value)
     model_config = PoseTransformerConfig(num_heads=_NUM_HEADS.value, ff_dim=_FF_DIM.value,
+                                         residual=_RESIDUAL.value,
                                          num_affordances=tuples[0].shape[1],
                                          num_reference_poses=tuples[1].shape[1])
-    train_config = train_pose.TrainConfig(batch_size=_BATCH_SIZE.value, max_steps=_MAX_STEPS.value,
-                                          seed=_SEED.value)
+    train_config = train_pose.TrainConfig(
+        batch_size=_BATCH_SIZE.value, max_steps=_MAX_STEPS.value, seed=_SEED.value,
+        affordance_noise=tuple(float(v) for v in _AFFORDANCE_NOISE.value))
     logging.info("training on %d tuples, validating on %d, %s, %s",
                  len(train_tuples[0]), len(val_tuples[0]), model_config, train_config)
     result = train_pose.train(

@@ -314,7 +314,7 @@ def replay_grasp(env, grasp: dict) -> bool:
 
 
 def _sample_candidate(object_name, prop_spec, rng):
-    """A perturbed top grasp, object pose and synergy weights for one attempt."""
+    """A perturbed top grasp and object pose for one attempt."""
     options = TOP_GRASPS[object_name]
     grasp = options[rng.integers(len(options))]
     noise = lambda key: rng.uniform(-1.0, 1.0) * _PERTURBATION[key]  # noqa: E731
@@ -325,21 +325,22 @@ def _sample_candidate(object_name, prop_spec, rng):
     axis_yaw = hand_yaw - (grasp.yaw_offset or 0.0) + noise("yaw") + np.pi * rng.integers(2)
     object_position = np.array([*_OBJECT_XY, prop_spec.rest_height])
     offset = grasp_site_offset(grasp, axis_yaw, hand_yaw)
-    # Eigengrasp weights: the power-grasp synergy scaled per finger, plus finger spread.
-    finger_weights = rng.uniform(0.85, 1.0, len(_FINGER_GROUPS))
-    spread = rng.uniform(-0.2, 0.2)
-    return object_position, axis_yaw, offset, hand_yaw, finger_weights, spread
+    return object_position, axis_yaw, offset, hand_yaw
 
 
-def _synergy_close(env, placement, finger_weights, spread, contacts):
+def _synergy_close(env, placement, contacts):
     """Closes along the power synergy; each finger stops (and squeezes) on contact.
+
+    The synergy is the same for every grasp (an earlier version scaled it per finger
+    and spread the fingers at random): the finger pose then depends on where the hand
+    is on the object, not on noise no affordance can explain (measured: the random
+    spread alone gave the largest per-joint spread in 4 of 6 objects, FFJ3 / LFJ3).
 
     Returns (finger angles at the end (22,), finger commands (22,)) or None when fewer
     than two fingers (the thumb counts) touched the object.
     """
     masks = _finger_group_masks()
-    direction = (POWER_GRASP - PRESHAPE) * (finger_weights @ masks)
-    spread_pose = finger_pose(FFJ3=-spread, MFJ3=-spread / 3, RFJ3=spread / 3, LFJ3=spread)
+    direction = POWER_GRASP - PRESHAPE
     amplitude = np.zeros(len(_FINGER_GROUPS))
     stopped = np.zeros(len(_FINGER_GROUPS), bool)
     commands = PRESHAPE
@@ -349,7 +350,7 @@ def _synergy_close(env, placement, finger_weights, spread, contacts):
         amplitude[newly] = np.minimum(amplitude[newly] + _SQUEEZE, 1.0)
         stopped |= touching
         amplitude[~stopped] = np.minimum(amplitude[~stopped] + 1.0 / (_CLOSE_STEPS - 10), 1.0)
-        commands = PRESHAPE + spread_pose + direction * (amplitude @ masks)
+        commands = PRESHAPE + direction * (amplitude @ masks)
         _step(env, placement[:6], placement[6:], commands)
     if stopped.sum() < 2:
         return None
@@ -381,8 +382,7 @@ def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | Non
     for _ in range(num_attempts):
         if enough is not None and len(kept) >= enough:
             break
-        object_position, object_yaw, offset, hand_yaw, weights, spread = _sample_candidate(
-            object_name, task.prop.spec, rng)
+        object_position, object_yaw, offset, hand_yaw = _sample_candidate(object_name, task.prop.spec, rng)
         _place(env, object_position, object_yaw, np.zeros(NUM_PLACEMENT_JOINTS))
         com = task.object_position(env.physics)  # The centre of mass, not the body frame.
         site = com + offset
@@ -392,7 +392,7 @@ def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | Non
             _step(env, placement[:6], placement[6:], PRESHAPE)
         if np.linalg.norm(task.object_position(env.physics) - com) > 0.01:
             continue  # The pre-shaped hand overlaps the object here.
-        closed = _synergy_close(env, placement, weights, spread, contacts)
+        closed = _synergy_close(env, placement, contacts)
         if closed is None or not _lift_and_shake(env, placement, closed[1]):
             continue
         grasp = dict(

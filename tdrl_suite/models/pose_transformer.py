@@ -17,6 +17,11 @@ Design choices the paper leaves open:
   affordances 2..M. The first affordance is the one the pose is predicted for, so its token
   carries an extra indicator feature (1 for the first, 0 for the others); without it the
   output could not depend on which affordance is the target.
+- Residual read-out (``residual``, on by default): the read-out is a correction to the mean
+  of the reference poses, in the squashed space, and starts at zero, so an untrained model
+  predicts the mean reference pose. That baseline is hard to beat on held-out grasps (a
+  plain read-out trained on the shipped tuples erred 29% of range on the worst joint, the
+  mean 22%); the model learns what it can explain on top of it.
 - Joint limits: the read-out is squashed into each joint's range,
   ``low + (high − low) · sigmoid(z)``, so every output lies within the limits at training
   and inference alike (no clipping).
@@ -52,6 +57,8 @@ class PoseTransformerConfig:
       ff_dim: width of the first feed-forward layer of each block.
       num_affordances: M, affordance tokens per example (the paper's tuples have 5).
       num_reference_poses: N − 1, reference-pose tokens per example (the paper's 4).
+      residual: read out a correction to the mean of the reference poses (in the squashed
+        space, starting at zero) instead of the pose itself.
     """
 
     num_heads: int = 8
@@ -59,6 +66,7 @@ class PoseTransformerConfig:
     ff_dim: int = 128
     num_affordances: int = 5
     num_reference_poses: int = 4
+    residual: bool = True
 
     @property
     def d_model(self) -> int:
@@ -77,6 +85,13 @@ def squash_to_limits(logits):
     """Maps unbounded read-outs into each finger joint's range."""
     low, high = _joint_limits()
     return low + (high - low) * nn.sigmoid(logits)
+
+
+def unsquash(poses, margin=1e-3):
+    """The read-out that ``squash_to_limits`` maps to ``poses`` (clipped inside the limits)."""
+    low, high = _joint_limits()
+    fraction = jnp.clip((poses - low) / (high - low), margin, 1.0 - margin)
+    return jnp.log(fraction) - jnp.log1p(-fraction)
 
 
 def _joint_limits():
@@ -151,7 +166,11 @@ class PoseTransformer(nn.Module):
 
         weights = jnp.ones(decoded.shape[:-1]) if pose_mask is None else pose_mask.astype(float)
         pooled = jnp.einsum("bt,btd->bd", weights, decoded) / weights.sum(-1, keepdims=True)
-        return squash_to_limits(nn.Dense(NUM_FINGER_JOINTS, name="readout")(pooled))
+        if not self.config.residual:
+            return squash_to_limits(nn.Dense(NUM_FINGER_JOINTS, name="readout")(pooled))
+        correction = nn.Dense(NUM_FINGER_JOINTS, kernel_init=nn.initializers.zeros, name="readout")(pooled)
+        mean_pose = jnp.einsum("bt,btj->bj", weights, reference_poses) / weights.sum(-1, keepdims=True)
+        return squash_to_limits(unsquash(mean_pose) + correction)
 
 
 def affordance_stats(affordances: np.ndarray) -> dict:

@@ -27,7 +27,7 @@ from tdrl_suite.models.pose_transformer import (
 )
 from tdrl_suite.tasks.joints import FINGER_JOINTS
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: the config has `residual`.
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "data" / "pose_prior.msgpack"
 REGENERATE_COMMAND = "python -m launch.train_pose"
 

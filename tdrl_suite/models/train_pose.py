@@ -2,9 +2,16 @@
 
 Adam with the paper's settings (lr 3e-4, β1 0.9, β2 0.98), one jitted train step, a
 validation check after every epoch, and the paper's stopping criterion: every joint's
-validation error under 5% of that joint's range. We measure a joint's error as its RMSE, so
-the criterion is RMSE_j < 0.05 · (high_j − low_j) for all 22 joints. Deterministic from
-``TrainConfig.seed`` (initialisation and minibatch order).
+validation error under 5% of that joint's range, or the step budget. We measure a joint's
+error as its RMSE, so the criterion is RMSE_j < 0.05 · (high_j − low_j) for all 22 joints.
+Deterministic from ``TrainConfig.seed`` (initialisation, minibatch order, noise).
+
+Training affordances get Gaussian noise (``TrainConfig.affordance_noise``). With 8 grasps
+per object the noiseless model memorises each grasp's exact affordance: it met the
+validation criterion in ~2,700 steps (validation targets are the same training grasps) and
+then erred 29% of range on held-out grasps' worst joint, against 16.7% with the noise (the
+mean reference pose: 16.7%). With the noise the validation criterion is out of reach, so
+training spends the 4,000-step budget (about a minute on 2 cores).
 
 Tuples are ``(affordances (n, M, 6), reference_poses (n, N−1, 22), target_poses (n, 22))`` as
 returned by ``pose_dataset.load_tuples``; the caller passes them in, so any source plugs in.
@@ -41,6 +48,9 @@ class TrainConfig:
       b2: Adam β2 (paper: 0.98).
       max_steps: step budget; training stops here if the criterion is not met first.
       criterion: stop once every joint's validation RMSE is below this fraction of its range.
+      affordance_noise: std of Gaussian noise added to every training affordance, per
+        dimension (m, m, m, rad, rad, rad): the library has few grasps per object, and noise
+        keeps the model from memorising each grasp's exact affordance.
       seed: seeds parameter initialisation and minibatch order.
     """
 
@@ -48,8 +58,9 @@ class TrainConfig:
     learning_rate: float = 3e-4
     b1: float = 0.9
     b2: float = 0.98
-    max_steps: int = 50_000
+    max_steps: int = 4_000
     criterion: float = 0.05
+    affordance_noise: tuple = (0.015, 0.015, 0.015, 0.1, 0.1, 0.15)
     seed: int = 0
 
 
@@ -145,6 +156,7 @@ def train(model: nn.Module, train_tuples: Tuples, val_tuples: Tuples, config: Tr
     state = train_state.TrainState.create(apply_fn=apply_fn, params=variables["params"],
                                           tx=optimiser)
     rng = np.random.default_rng(config.seed)
+    noise = np.asarray(config.affordance_noise, np.float32)
     history, epoch, converged = [], 0, False
     while state.step < config.max_steps and not converged:
         order = rng.permutation(len(targets))
@@ -153,8 +165,9 @@ def train(model: nn.Module, train_tuples: Tuples, val_tuples: Tuples, config: Tr
             if state.step >= config.max_steps:
                 break
             index = order[i:i + batch_size]
-            state, loss = train_step(
-                state, stats, (affordances[index], reference_poses[index], targets[index]))
+            noisy = affordances[index] + (rng.standard_normal(affordances[index].shape)
+                                          * noise).astype(np.float32)
+            state, loss = train_step(state, stats, (noisy, reference_poses[index], targets[index]))
             losses.append(loss)
         epoch += 1
         current = {"params": state.params, "stats": stats}

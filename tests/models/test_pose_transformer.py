@@ -25,10 +25,24 @@ def _inputs(seed, batch=3):
 def model_and_variables():
     model = PoseTransformer(CONFIG)
     variables = jax.jit(model.init)(jax.random.PRNGKey(0), *_inputs(0, batch=1))
-    # Random, non-trivial stats so the input scaling is exercised.
-    variables = dict(variables, stats={"affordance_mean": jnp.full(6, 0.3),
-                                       "affordance_std": jnp.full(6, 2.0)})
+    # Random, non-trivial stats so the input scaling is exercised, and a random read-out
+    # (it starts at zero: the residual model's untrained output is the mean reference pose).
+    params = dict(variables["params"])
+    kernel = params["readout"]["kernel"]
+    params["readout"] = dict(params["readout"], kernel=jax.random.normal(jax.random.PRNGKey(1), kernel.shape))
+    variables = {"params": params, "stats": {"affordance_mean": jnp.full(6, 0.3),
+                                             "affordance_std": jnp.full(6, 2.0)}}
     return jax.jit(model.apply), variables
+
+
+def test_untrained_residual_model_predicts_the_mean_reference_pose():
+    model = PoseTransformer(CONFIG)
+    affordances, poses = _inputs(9)
+    variables = jax.jit(model.init)(jax.random.PRNGKey(0), affordances, poses)
+    np.testing.assert_allclose(model.apply(variables, affordances, poses), poses.mean(axis=1), atol=1e-5)
+    plain = PoseTransformer(PoseTransformerConfig(num_heads=4, ff_dim=32, residual=False))
+    plain_variables = jax.jit(plain.init)(jax.random.PRNGKey(0), affordances, poses)
+    assert np.abs(plain.apply(plain_variables, affordances, poses) - poses.mean(axis=1)).max() > 0.05
 
 
 def test_shapes_heads_and_concatenating_residuals(model_and_variables):

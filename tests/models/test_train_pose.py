@@ -31,7 +31,7 @@ def test_a_few_hundred_steps_reduce_the_loss_by_a_large_factor(tuples):
     train_tuples, val_tuples = tuples
     model = PoseTransformer(SMALL)
     config = train_pose.TrainConfig(batch_size=64, learning_rate=LEARNING_RATE, max_steps=300,
-                                    criterion=0.0, seed=3)
+                                    criterion=0.0, affordance_noise=(0.0,) * 6, seed=3)
     result = train_pose.train(model, train_tuples, val_tuples, config)
     assert result.steps == 300 and not result.converged
     assert len(result.history) == result.epochs == 300 // (256 // 64)
