@@ -42,7 +42,7 @@ def test_unknown_backend_and_start_method_fail():
 
 def test_multiprocess_matches_local_and_recovers_from_killed_actor():
     seeds = core.episode_seeds(0, 0, 6)
-    many_seeds = core.episode_seeds(0, 1, 40)
+    many_seeds = core.episode_seeds(0, 1, 160)  # Long enough to be mid-collection at the kill.
     first, second = _source(version=0), _source(version=1, seed=1)
     in_process = local.LocalSampler(SPEC)
     expected_first = in_process.collect(first, seeds)
@@ -55,8 +55,9 @@ def test_multiprocess_matches_local_and_recovers_from_killed_actor():
         killer.start()
         start = time.perf_counter()
         trajectories = sampler.collect(second, many_seeds)
+        elapsed = time.perf_counter() - start
         killer.join()
-        assert time.perf_counter() - start > 0.2, "collection ended before the kill"
+        assert elapsed > 0.3, f"collection ended {elapsed:.2f} s in, before the kill at 0.2 s"
         assert sampler.num_failures == 1
         assert victim not in sampler.worker_pids and len(sampler.worker_pids) == 2
         _assert_same(trajectories, expected_second)
