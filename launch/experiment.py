@@ -12,7 +12,7 @@ import shutil
 import time
 from collections.abc import Callable
 
-from launch import agents, checkpointing, environments, evaluation, metrics, video
+from launch import agents, checkpointing, environments, evaluation, metrics
 from launch import config as config_lib
 from tdrl_suite.agents import npg
 

@@ -5,10 +5,10 @@ the fingers, lifts, carries the object to the target and holds it there. It is
 *privileged*: it reads the object's ground-truth pose and the target from the
 physics (no perception), so it proves the tasks are solvable and produces state-action
 trajectories for demo-augmented training and behaviour cloning. It grasps with the
-object's top grasp from `grasps.TOP_GRASPS` (the hand yaw the arm reaches best; the
+object's top grasp from `placement.TOP_GRASPS` (the hand yaw the arm reaches best; the
 hammer's grasps, and the side the camera is taken from, are overridden below) and
-the power synergy `grasps.POWER_GRASP`; the mount is driven by `grasps.arm_control`
-through `grasps.ArmIK`.
+the power synergy `placement.POWER_GRASP`; the mount is driven by `placement.arm_control`
+through `placement.ArmIK`.
 
     env = tdrl_suite.tasks.load("relocate_banana", seed=0)
     policy = ScriptedPolicy(env)
@@ -25,7 +25,7 @@ import dataclasses
 import numpy as np
 
 from tdrl_suite import atomic, tasks
-from tdrl_suite.models import grasps
+from tdrl_suite.models import placement
 
 SCHEMA_VERSION = 1
 # Phase lengths in control steps (0.01 s each): approach a point above the grasp,
@@ -37,11 +37,11 @@ APPROACH_STEPS, DESCEND_STEPS, SETTLE_STEPS, CLOSE_STEPS, CARRY_STEPS = 35, 20, 
 MAX_WAIT, ARRIVED = 15, 0.01
 HOVER_HEIGHT = 0.12  # Height above the grasp point at the end of the approach (m).
 REACHED = 0.005  # IK position error (m) below which a grasp point counts as reachable.
-# Demo-only overrides of `grasps.TOP_GRASPS` (the library's own grasps stay as they are):
+# Demo-only overrides of `placement.TOP_GRASPS` (the library's own grasps stay as they are):
 # candidates in order of preference, each yaw offset taken as it is (not modulo pi: the
 # object's two ends differ); the first the arm reaches at exactly that hand yaw wins.
 # Hammer: the handle diagonal across the palm, at whichever of the four diagonals the
-# arm reaches (they are 90 degrees apart and `grasps.YAW_RANGE` spans 2.15 rad; the
+# arm reaches (they are 90 degrees apart and `placement.YAW_RANGE` spans 2.15 rad; the
 # arm reached two exactly in none of 30 episodes, so their order does not matter).
 # The former single grasp across the handle, head on the hand's -x side, had its yaw
 # clipped by up to 90 degrees in most episodes and slipped out: 0.75 (seed 0), 0.79
@@ -57,12 +57,12 @@ REACHED = 0.005  # IK position error (m) below which a grasp point counts as rea
 # the fingers (-0.02 -> 0.96 / 0.99), 0.75 cm to the thumb side (0 -> 0.94 / 0.96).
 # A tighter wrap (finger J0-J2 closed to 1.6 rad, the ctrl limit) did not help: 0.95 /
 # 1.00 (with the former grasp: 0.79).
-_HAMMER = grasps.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)
+_HAMMER = placement.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)
 DEMO_GRASPS = {"hammer": tuple(_HAMMER._replace(yaw_offset=np.radians(offset))
                                for offset in (45, 135, -45, -135))}
 # Which way round (of the pi symmetry) to take an asymmetric object: the preferred hand
 # yaw is the long axis' yaw + the grasp's yaw offset + this, clipped to the arm's
-# `grasps.YAW_RANGE` (turning by pi instead would align better, but measured worse).
+# `placement.YAW_RANGE` (turning by pi instead would align better, but measured worse).
 # Camera: lens (+y) towards the fingertips; with the lens on the thumb side 9 / 42
 # episodes failed, against 4 / 58 (0.87 -> 0.91).
 PREFERRED_SIDE = {"camera": 0.0}
@@ -86,12 +86,12 @@ def object_long_axis_angle(physics, prop) -> float:
 class ScriptedPolicy:
     """Privileged pick-and-place controller for a `tdrl_suite.tasks` Relocate env."""
 
-    def __init__(self, env, closed_pose=grasps.POWER_GRASP):
+    def __init__(self, env, closed_pose=placement.POWER_GRASP):
         self._env = env
         self._task = env.task
         self._closed_pose = np.asarray(closed_pose, float)
         physics = env.physics
-        self._ik = grasps.ArmIK(physics, self._task.hand)
+        self._ik = placement.ArmIK(physics, self._task.hand)
         ranges = physics.bind(self._task.hand.actuators).ctrlrange.copy()
         self._ctrl_mid, self._ctrl_half_range = ranges.mean(axis=1), (ranges[:, 1] - ranges[:, 0]) / 2
         self._step = None
@@ -102,18 +102,18 @@ class ScriptedPolicy:
         physics = self._env.physics
         axis_yaw = object_long_axis_angle(physics, self._task.prop)
         name = self._task.object_name
-        self.top_grasp, best_yaw = grasps.choose_top_grasp(name, axis_yaw)
+        self.top_grasp, best_yaw = placement.choose_top_grasp(name, axis_yaw)
         if name in DEMO_GRASPS:
             self.top_grasp, best_yaw = self._choose_demo_grasp(DEMO_GRASPS[name], axis_yaw)
         if name in PREFERRED_SIDE:
             preferred = axis_yaw + self.top_grasp.yaw_offset + PREFERRED_SIDE[name]
-            best_yaw = float(np.clip(np.angle(np.exp(1j * preferred)), *grasps.YAW_RANGE))
+            best_yaw = float(np.clip(np.angle(np.exp(1j * preferred)), *placement.YAW_RANGE))
         self._close_steps = OBJECT_CLOSE_STEPS.get(name, CLOSE_STEPS)
         # Near the workspace's edge the arm cannot also turn the hand that far: give up
         # yaw (alignment) before position.
         for yaw in np.linspace(best_yaw, 0.0, 9):
             grasp_point = (self._task.object_position(physics)
-                           + grasps.grasp_site_offset(self.top_grasp, axis_yaw, yaw))
+                           + placement.grasp_site_offset(self.top_grasp, axis_yaw, yaw))
             if self._ik.position_error(self._ik.solve(grasp_point, yaw), grasp_point) < REACHED:
                 break
         self._yaw, self._grasp_point = yaw, grasp_point
@@ -121,7 +121,7 @@ class ScriptedPolicy:
         self._target = self._task.target_position(physics)
         self._carry_offset = None
         self._current_yaw = 0.0
-        self._joint_targets = np.zeros(grasps.NUM_PLACEMENT_JOINTS)
+        self._joint_targets = np.zeros(placement.NUM_PLACEMENT_JOINTS)
         self._step, self._phase, self._phase_start = 0, "approach", 0
 
     def _choose_demo_grasp(self, candidates, axis_yaw):
@@ -131,11 +131,11 @@ class ScriptedPolicy:
         best = None
         for grasp in candidates:
             exact = float(np.angle(np.exp(1j * (axis_yaw + grasp.yaw_offset))))
-            clipped = float(np.clip(exact, *grasps.YAW_RANGE))
+            clipped = float(np.clip(exact, *placement.YAW_RANGE))
             yaw = 0.0
             for candidate_yaw in np.linspace(clipped, 0.0, 9):
                 grasp_point = (self._task.object_position(physics)
-                               + grasps.grasp_site_offset(grasp, axis_yaw, candidate_yaw))
+                               + placement.grasp_site_offset(grasp, axis_yaw, candidate_yaw))
                 if self._ik.position_error(self._ik.solve(grasp_point, candidate_yaw),
                                            grasp_point) < REACHED:
                     yaw = float(candidate_yaw)
@@ -161,21 +161,21 @@ class ScriptedPolicy:
             if t >= APPROACH_STEPS and (np.linalg.norm(palm - hover) < ARRIVED
                                         or t >= APPROACH_STEPS + MAX_WAIT):
                 self._enter("descend")
-            return self._start + s * (hover - self._start), grasps.PRESHAPE
+            return self._start + s * (hover - self._start), placement.PRESHAPE
         if phase == "descend":
             if t >= DESCEND_STEPS:
                 self._enter("settle")
-            return hover + _smooth(t / DESCEND_STEPS) * (self._grasp_point - hover), grasps.PRESHAPE
+            return hover + _smooth(t / DESCEND_STEPS) * (self._grasp_point - hover), placement.PRESHAPE
         if phase == "settle":
             if t >= SETTLE_STEPS and (np.linalg.norm(palm - self._grasp_point) < ARRIVED
                                       or t >= SETTLE_STEPS + MAX_WAIT):
                 self._enter("close")
-            return self._grasp_point, grasps.PRESHAPE
+            return self._grasp_point, placement.PRESHAPE
         if phase == "close":
             if t >= self._close_steps:
                 self._enter("carry")
             s = min(1.0, t / (self._close_steps - 5))
-            return self._grasp_point, grasps.PRESHAPE + s * (self._closed_pose - grasps.PRESHAPE)
+            return self._grasp_point, placement.PRESHAPE + s * (self._closed_pose - placement.PRESHAPE)
         if self._carry_offset is None:
             # Carry the object (not the palm) to the target: keep the offset it has now.
             self._carry_offset = palm - self._task.object_position(physics)
@@ -183,7 +183,7 @@ class ScriptedPolicy:
         # The hand turns back to yaw 0 on the way, where the arm reaches furthest; the
         # held object's offset from the palm turns with it.
         self._current_yaw = (1 - s) * self._yaw
-        goal = self._target + grasps.yaw_matrix(self._current_yaw - self._yaw) @ self._carry_offset
+        goal = self._target + placement.yaw_matrix(self._current_yaw - self._yaw) @ self._carry_offset
         return self._grasp_point + s * (goal - self._grasp_point), self._closed_pose
 
     def __call__(self, timestep) -> np.ndarray:
@@ -196,7 +196,7 @@ class ScriptedPolicy:
         previous = self._joint_targets
         self._joint_targets = self._ik.solve(palm, self._current_yaw, previous)
         velocities = (self._joint_targets[:6] - previous[:6]) / tasks.relocate.CONTROL_TIMESTEP
-        ctrl = np.concatenate([grasps.arm_control(physics, self._task.hand, self._joint_targets[:6],
+        ctrl = np.concatenate([placement.arm_control(physics, self._task.hand, self._joint_targets[:6],
                                                   velocities),
                                self._joint_targets[6:], fingers])
         self._step += 1

@@ -76,7 +76,6 @@ def fit_plane(points: np.ndarray, rng: np.random.Generator,
     inliers = np.abs(sample @ normals.T + offsets) < config.plane_tolerance
     counts = np.where(lengths > 1e-9, inliers.sum(axis=0), 0)
     best = int(np.argmax(counts))
-    normal, offset = normals[best], offsets[best]
     # Least squares on the best hypothesis's inliers among the scored sample.
     support = sample[inliers[:, best]]
     centre = support.mean(axis=0)

@@ -1,7 +1,7 @@
 """The table-top arena: table (top at z = 0), lights, cameras and global settings."""
 
 import numpy as np
-from dm_control import composer, mjcf
+from dm_control import composer
 
 # Sites in this group are hidden from the default renderer (so the transparent target
 # never shows up in perception's depth images); videos enable it to mark the target.

@@ -11,7 +11,6 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 from dm_env import specs
 
-from tdrl_suite.tasks import arena as arena_lib
 from tdrl_suite.tasks import joints, rewards
 
 CONTROL_TIMESTEP = 0.01

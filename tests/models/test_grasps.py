@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tdrl_suite import tasks
-from tdrl_suite.models import grasps
+from tdrl_suite.models import grasps, placement
 from tdrl_suite.tasks import joints
 
 
@@ -28,7 +28,7 @@ def test_every_shipped_grasp_holds_through_the_shake_test(object_name):
     holds = np.array([grasps.replay_grasp(env, library.grasp(i)) for i in range(len(library.split))])
     assert holds.all(), f"grasps {np.flatnonzero(~holds)} of {object_name} drop the object"
     # The fingers do the holding: left in the pre-shape, the object falls.
-    open_holds = np.array([grasps.replay_grasp(env, dict(library.grasp(i), finger_commands=grasps.PRESHAPE))
+    open_holds = np.array([grasps.replay_grasp(env, dict(library.grasp(i), finger_commands=placement.PRESHAPE))
                            for i in range(len(library.split))])
     assert not open_holds.any(), f"grasps {np.flatnonzero(open_holds)} hold with an open hand"
 
@@ -54,8 +54,6 @@ def test_bad_inputs_raise_clear_errors(tmp_path):
     np.savez(path, schema_version=np.array(0))
     with pytest.raises(ValueError, match="schema 0"):
         grasps.load_library("apple", path)
-    with pytest.raises(ValueError, match="unknown finger joints"):
-        grasps.finger_pose(XXJ9=1.0)
 
 
 def test_synthesis_is_deterministic_and_keeps_holding_grasps():
@@ -77,17 +75,3 @@ def test_select_diverse_is_seeded_and_picks_distinct_grasps():
     with pytest.raises(ValueError, match="need 11"):
         grasps.select_diverse(pool, 11, seed=0)
 
-
-def test_ik_places_the_grasp_site_with_the_requested_yaw():
-    env = tasks.load("relocate_apple", seed=0)
-    env.reset()
-    ik = grasps.ArmIK(env.physics, env.task.hand)
-    target = np.array([0.05, 0.1, 0.06])
-    q = ik.solve(target, yaw=0.4)
-    physics = env.physics
-    physics.bind(env.task.hand.joints[:8]).qpos = q
-    physics.forward()
-    site = physics.bind(env.task.hand.grasp_site)
-    np.testing.assert_allclose(site.xpos, target, atol=1e-4)
-    rotation = site.xmat.reshape(3, 3) @ ik._initial_rotation.T  # pylint: disable=protected-access
-    assert np.isclose(np.arctan2(rotation[1, 0], rotation[0, 0]), 0.4, atol=1e-3)

@@ -81,7 +81,7 @@ def test_resets_stay_inside_ranges_and_object_rests(name):
     rest_height = env.task.prop.spec.rest_height
     for _ in range(_RESETS):
         observation = env.reset().observation
-        obj, target = observation["object_position"], observation["target_position"]
+        target = observation["target_position"]
         frame = env.physics.bind(env.task.prop.body).xpos
         assert relocate.OBJECT_X_RANGE[0] <= frame[0] <= relocate.OBJECT_X_RANGE[1]
         assert relocate.OBJECT_Y_RANGE[0] <= frame[1] <= relocate.OBJECT_Y_RANGE[1]
