@@ -84,3 +84,25 @@ def test_conditioner_rejects_too_few_training_grasps(conditioner_factory):
     prior = PosePrior.load(conditioner_factory.prior_path)
     with pytest.raises(ValueError, match="fewer than the 4 reference poses"):
         tdrl.PoseConditioner(environment, prior, np.zeros((3, 22)))
+
+
+def test_hand_affordances_turn_perception_frames_into_the_library_convention():
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(0)
+    yaws = rng.uniform(-np.pi, np.pi, 20)
+    # From above (approach (0, 0, -1)): perception's roll is pi; the hand is palm down.
+    perceived = np.stack([rng.uniform(-0.1, 0.1, 20), rng.uniform(0, 0.2, 20), np.full(20, 0.04),
+                          np.full(20, np.pi), np.zeros(20), yaws], axis=1)
+    hand = tdrl.hand_affordances(perceived)
+    np.testing.assert_allclose(hand[:, :3], perceived[:, :3], atol=1e-6)
+    np.testing.assert_allclose(hand[:, 3:5], 0.0, atol=1e-5)
+    assert np.all(np.abs(hand[:, 5]) <= np.pi / 2 + 1e-5)  # The smaller of the two turns.
+    # The hand's finger axis (y) lies along the closing axis (x), the palm normal (z) is up.
+    tilted = np.concatenate([perceived[:, :3], rng.uniform(-0.8, 0.8, (20, 3))], axis=1)
+    rows = np.concatenate([perceived, tilted])
+    for row, out in zip(rows, tdrl.hand_affordances(rows)):
+        grasp = Rotation.from_euler("xyz", row[3:]).as_matrix()
+        palm = Rotation.from_euler("xyz", out[3:]).as_matrix()
+        assert abs(abs(palm[:, 1] @ grasp[:, 0]) - 1.0) < 1e-4
+        np.testing.assert_allclose(palm[:, 2], -grasp[:, 2], atol=1e-4)
