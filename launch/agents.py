@@ -28,15 +28,24 @@ class AgentSetup:
       npg_config: the learner's configuration.
       conditioner_factory: picklable ``environment -> EpisodeConditioner``, or None.
       num_demonstrations: scripted demonstration episodes for DAPG (0: none).
+      demonstration_noise: DART noise on the actions executed while recording them
+        (standard deviation in the normalised action space; the labels stay clean).
     """
 
     npg_config: npg.NPGConfig
     conditioner_factory: Callable | None = None
     num_demonstrations: int = 0
+    demonstration_noise: float = 0.0
 
     def config_dict(self) -> dict:
-        """The agent config as it reads back from JSON (tuples become lists)."""
+        """The agent config as it reads back from JSON (tuples become lists).
+
+        ``demonstration_noise`` appears only when it is not 0, so workdirs written
+        before it existed still read as the same run.
+        """
         payload = dict(dataclasses.asdict(self.npg_config), num_demonstrations=self.num_demonstrations)
+        if self.demonstration_noise:
+            payload["demonstration_noise"] = self.demonstration_noise
         return json.loads(json.dumps(payload))
 
 
@@ -53,13 +62,18 @@ def make_agent(config: RunConfig) -> AgentSetup:
     if config.num_demonstrations < 1 and config.agent == "tdrl_dapg":
         raise UsageError(f"--num_demonstrations must be at least 1, got {config.num_demonstrations}")
     npg_config = npg.NPGConfig(num_trajectories=config.num_episodes, max_episode_steps=config.horizon)
+    if config.init_log_std is not None:
+        npg_config = dataclasses.replace(npg_config, init_log_std=config.init_log_std)
     if config.agent == "npg":
         return AgentSetup(npg_config)
     from tdrl_suite.agents import tdrl
 
     conditioner = tdrl.PoseConditionerFactory(config.task[len("relocate_"):])
-    demos = config.num_demonstrations if config.agent == "tdrl_dapg" else 0
-    return AgentSetup(npg_config, conditioner, demos)
+    if config.agent != "tdrl_dapg":
+        return AgentSetup(npg_config, conditioner)
+    if config.bc_epochs is not None:
+        npg_config = dataclasses.replace(npg_config, bc_epochs=config.bc_epochs)
+    return AgentSetup(npg_config, conditioner, config.num_demonstrations, config.demonstration_noise)
 
 
 def demonstration_seeds(seed: int, count: int) -> list[int]:
@@ -81,7 +95,8 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
 
     demonstrations, _ = npg.record_demonstrations(
         environment_factory, demos.ScriptedPolicy,
-        demonstration_seeds(seed, setup.num_demonstrations), setup.conditioner_factory)
+        demonstration_seeds(seed, setup.num_demonstrations), setup.conditioner_factory,
+        action_noise=setup.demonstration_noise)
     with atomic.atomic_open(path) as f:
         np.savez(f, observations=demonstrations.observations, actions=demonstrations.actions)
     return demonstrations

@@ -60,6 +60,12 @@ class RunConfig:
       video_every: write an evaluation video every this many iterations (0: never).
       checkpoint_every: checkpoint every this many iterations (and always at the end).
       num_demonstrations: scripted demonstration episodes of tdrl_dapg (hand_dapg: 25).
+      demonstration_noise: standard deviation of the Gaussian noise added to the executed
+        actions while recording them (DART; the recorded labels stay the expert's clean
+        actions), in the normalised [-1, 1] action space (0: plain demonstrations).
+      bc_epochs: tdrl_dapg's behaviour-cloning epochs (None: ``NPGConfig``'s default).
+      init_log_std: the policy's initial log standard deviation, kept by behaviour
+        cloning (None: ``NPGConfig``'s default, 0).
       preset: the preset that filled unset flags.
     """
 
@@ -78,6 +84,9 @@ class RunConfig:
     video_every: int = 0
     checkpoint_every: int = 10
     num_demonstrations: int = 25
+    demonstration_noise: float = 0.0
+    bc_epochs: int | None = None
+    init_log_std: float | None = None
     preset: str = "quick"
 
     def __post_init__(self):
@@ -90,9 +99,12 @@ class RunConfig:
         for name in ("num_iterations", "num_episodes", "horizon", "num_actors", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("seed", "eval_every", "eval_episodes", "video_every", "num_demonstrations"):
+        for name in ("seed", "eval_every", "eval_episodes", "video_every", "num_demonstrations",
+                     "demonstration_noise"):
             if getattr(self, name) < 0:
                 raise UsageError(f"--{name} must not be negative, got {getattr(self, name)}")
+        if self.bc_epochs is not None and self.bc_epochs < 1:
+            raise UsageError(f"--bc_epochs must be at least 1, got {self.bc_epochs}")
         if self.backend == "local" and self.num_actors != 1:
             raise UsageError(
                 f"--backend=local runs one actor, got --num_actors={self.num_actors}; "

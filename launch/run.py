@@ -36,6 +36,13 @@ _WORKDIR = flags.DEFINE_string(
     "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
 _NUM_DEMONSTRATIONS = flags.DEFINE_integer(
     "num_demonstrations", 25, "Scripted demonstration episodes for --agent=tdrl_dapg.")
+_DEMONSTRATION_NOISE = flags.DEFINE_float(
+    "demonstration_noise", 0.0, "DART: std of the Gaussian noise on the actions executed while "
+    "recording --agent=tdrl_dapg's demonstrations, in the [-1, 1] action space (labels stay clean).")
+_BC_EPOCHS = flags.DEFINE_integer(
+    "bc_epochs", None, "Behaviour-cloning epochs of --agent=tdrl_dapg (default: NPGConfig's, 5).")
+_INIT_LOG_STD = flags.DEFINE_float(
+    "init_log_std", None, "The policy's initial log standard deviation (default: NPGConfig's, 0).")
 _OVERWRITE = flags.DEFINE_boolean(
     "overwrite", False, "Replace a run with a different config in --workdir.")
 
@@ -76,7 +83,10 @@ def run_config_from_flags() -> config_lib.RunConfig:
     return config_lib.RunConfig(
         task=_TASK.value, agent=agent, seed=_SEED.value, reward=reward,
         num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,
-        num_demonstrations=_NUM_DEMONSTRATIONS.value, preset=_PRESET.value, **values)
+        num_demonstrations=_NUM_DEMONSTRATIONS.value,
+        demonstration_noise=_DEMONSTRATION_NOISE.value, bc_epochs=_BC_EPOCHS.value,
+        init_log_std=_INIT_LOG_STD.value,
+        preset=_PRESET.value, **values)
 
 
 def main(argv):

@@ -9,7 +9,8 @@ import numpy as np
 from launch import config as config_lib, metrics, video
 from tests.launch.conftest import launch
 
-ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--num_demonstrations=2", "--num_iterations=1",
+ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--num_demonstrations=2",
+        "--demonstration_noise=0.02", "--bc_epochs=3", "--num_iterations=1",
         "--num_episodes=2", "--horizon=20", "--eval_every=1", "--eval_episodes=1", "--video_every=1"]
 
 
@@ -19,6 +20,7 @@ def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_pa
     assert result.returncode == 0, result.stderr[-3000:]
     run_config, agent_config = config_lib.load_config(workdir)
     assert run_config.reward == "pose" and agent_config["num_demonstrations"] == 2
+    assert agent_config["demonstration_noise"] == 0.02 and agent_config["bc_epochs"] == 3
     with np.load(os.path.join(workdir, "demonstrations.npz")) as demos:
         # Two scripted episodes of 20 steps; observations carry the 22 predicted pose angles.
         assert demos["observations"].shape[0] == 40 and demos["actions"].shape == (40, 30)

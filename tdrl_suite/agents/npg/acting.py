@@ -131,12 +131,31 @@ class ScriptedActor(NPGActor):
 
     The expert has ``reset(timestep)`` and ``__call__(timestep) -> action``; the
     recorded observations carry the same conditioner features the policy will see.
+
+    With ``action_noise`` > 0 (DART, Laskey et al. 2017) the environment executes the
+    expert's action plus Gaussian noise of that standard deviation (in the action
+    spec's units, [-1, 1] for Relocate), clipped to the spec, while the recorded action
+    stays the expert's clean one: the closed-loop expert recovers from the perturbed
+    states it is driven into and labels them. The noise is drawn from its own stream,
+    seeded by ``reseed(episode_seed)``, so an episode's data is reproducible and the
+    conditioner's draws are the same with and without noise.
     """
 
-    def __init__(self, expert, *args, **kwargs):
+    NOISE_STREAM = 2  # ``reseed``: default_rng([episode seed, NOISE_STREAM]); NPGActor uses 1.
+
+    def __init__(self, expert, *args, action_noise: float = 0.0, **kwargs):
         super().__init__(*args, **kwargs)
+        if not action_noise >= 0.0:
+            raise ValueError(f"action_noise must be >= 0, got {action_noise}")
         self._expert = expert
         self._timestep = None
+        self._action_noise = float(action_noise)
+        self._noise_rng = np.random.default_rng([0, self.NOISE_STREAM])
+        self.last_executed_action = None
+
+    def reseed(self, seed: int):
+        super().reseed(seed)
+        self._noise_rng = np.random.default_rng([int(seed), self.NOISE_STREAM])
 
     def observe_first(self, timestep: dm_env.TimeStep):
         super().observe_first(timestep)  # The conditioner may set the task's target first.
@@ -146,8 +165,13 @@ class ScriptedActor(NPGActor):
     def select_action(self, observation) -> np.ndarray:
         self._policy_observation(observation)
         action = np.asarray(self._expert(self._timestep), np.float32)
-        self._last_sample = action
-        return np.minimum(np.maximum(action, self._low), self._high).astype(self._dtype)
+        self._last_sample = action  # The label: the expert's clean action.
+        if self._action_noise:
+            action = action + self._action_noise * self._noise_rng.standard_normal(
+                action.shape, np.float32)
+        self.last_executed_action = np.minimum(np.maximum(action, self._low), self._high).astype(
+            self._dtype)
+        return self.last_executed_action
 
     def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep):
         super().observe(action, next_timestep)
@@ -156,9 +180,13 @@ class ScriptedActor(NPGActor):
 
 @dataclasses.dataclass(frozen=True)
 class ScriptedActorFactory:
-    """Picklable recipe for a ``ScriptedActor``; ``expert_factory(environment)`` builds the expert."""
+    """Picklable recipe for a ``ScriptedActor``; ``expert_factory(environment)`` builds the expert.
+
+    ``action_noise``: standard deviation of the noise added to the executed actions (DART).
+    """
 
     expert_factory: object
+    action_noise: float = 0.0
 
     def __call__(self, environment, variable_client, adder, conditioner=None) -> ScriptedActor:
         return ScriptedActor(
@@ -167,4 +195,5 @@ class ScriptedActorFactory:
             environment.action_spec(),
             adder=adder,
             conditioner=conditioner,
+            action_noise=self.action_noise,
         )

@@ -21,14 +21,21 @@ def record_demonstrations(
     expert_factory: Callable,
     episode_seeds: Sequence[int],
     conditioner_factory: Callable | None = None,
+    *,
+    action_noise: float = 0.0,
 ) -> tuple[core.Demonstrations, list[core.Trajectory]]:
     """Runs a scripted expert in the policy's observation format (conditioner included).
 
     ``expert_factory(environment)`` returns an object with ``reset(timestep)`` and
     ``__call__(timestep) -> action``, like ``tdrl_suite.models.demos.ScriptedPolicy``.
+    ``action_noise`` > 0 records DART demonstrations: the executed actions carry
+    Gaussian noise of that standard deviation (seeded per episode), the recorded
+    labels are the expert's clean actions (see ``acting.ScriptedActor``).
     """
     spec = workers.WorkerSpec(
-        environment_factory, acting.ScriptedActorFactory(expert_factory), conditioner_factory
+        environment_factory,
+        acting.ScriptedActorFactory(expert_factory, action_noise=action_noise),
+        conditioner_factory,
     )
     source = core.StaticVariableSource({"policy": {}, "version": 0})
     worker = workers.EpisodeWorker(spec, source)

@@ -34,6 +34,58 @@ def test_recorded_demonstrations_are_in_policy_format():
     assert min(t.rewards.sum() for t in trajectories) > 195
 
 
+class _RecordingFactory:
+    """``FACTORY`` whose environments log the actions they execute."""
+
+    def __init__(self):
+        self.executed = []
+
+    def __call__(self, seed):
+        environment = FACTORY(seed)
+        step = environment.step
+
+        def logged_step(action):
+            self.executed.append(np.array(action, np.float32).reshape(-1))
+            return step(action)
+
+        environment.step = logged_step
+        return environment
+
+
+def _record(seeds, action_noise):
+    factory = _RecordingFactory()
+    demonstrations, _ = record_demonstrations(factory, CartpoleExpert, seeds, action_noise=action_noise)
+    return demonstrations, np.concatenate(factory.executed)
+
+
+def _expert_labels(observations):
+    # Flattened cartpole observation: position (3) then velocity (2), as CartpoleExpert reads them.
+    return 10 * observations[:, 2] + observations[:, 4] + observations[:, 0]
+
+
+def test_noisy_demonstrations_execute_noise_and_record_clean_expert_actions():
+    clean, clean_executed = _record([0, 1], 0.0)
+    np.testing.assert_allclose(clean_executed, np.clip(clean.actions[:, 0], -1, 1))
+    noisy, executed = _record([0, 1], 0.3)
+    labels = noisy.actions[:, 0]
+    # Labels are the expert's own action in the state reached, not what was executed.
+    np.testing.assert_allclose(labels, _expert_labels(noisy.observations), rtol=1e-4, atol=1e-4)
+    unclipped = np.abs(labels) < 0.4  # Where label + noise rarely reaches the spec's bounds.
+    residual = executed[unclipped] - labels[unclipped]
+    assert unclipped.sum() > 200
+    assert 0.25 < residual.std() < 0.35 and abs(residual.mean()) < 0.05, residual.std()
+    # The noise drives the expert into other states than the clean run.
+    assert not np.allclose(noisy.observations, clean.observations, atol=1e-3)
+    again, executed_again = _record([0, 1], 0.3)
+    np.testing.assert_array_equal(again.observations, noisy.observations)
+    np.testing.assert_array_equal(again.actions, noisy.actions)
+    np.testing.assert_array_equal(executed_again, executed)
+    other, _ = _record([2, 3], 0.3)
+    assert not np.allclose(other.actions, noisy.actions)
+    with pytest.raises(ValueError, match="action_noise"):
+        _record([0], -0.1)
+
+
 def _deterministic_return(learner, seeds):
     source = core.StaticVariableSource(
         {"policy": learner.get_variables(["policy"])[0], "version": 0}
