@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from launch import config as config_lib
 from launch.config import RunConfig, UsageError
 from tdrl_suite import atomic
 from tdrl_suite.agents import Demonstrations, npg
@@ -62,8 +63,11 @@ def make_agent(config: RunConfig) -> AgentSetup:
     if config.num_demonstrations < 1 and config.agent == "tdrl_dapg":
         raise UsageError(f"--num_demonstrations must be at least 1, got {config.num_demonstrations}")
     npg_config = npg.NPGConfig(num_trajectories=config.num_episodes, max_episode_steps=config.horizon)
-    if config.init_log_std is not None:
-        npg_config = dataclasses.replace(npg_config, init_log_std=config.init_log_std)
+    init_log_std = config.init_log_std
+    if init_log_std is None and config.agent == "tdrl_dapg":
+        init_log_std = config_lib.DAPG_INIT_LOG_STD
+    if init_log_std is not None:
+        npg_config = dataclasses.replace(npg_config, init_log_std=init_log_std)
     if config.agent == "npg":
         return AgentSetup(npg_config)
     from tdrl_suite.agents import tdrl
@@ -71,8 +75,8 @@ def make_agent(config: RunConfig) -> AgentSetup:
     conditioner = tdrl.PoseConditionerFactory(config.task[len("relocate_"):])
     if config.agent != "tdrl_dapg":
         return AgentSetup(npg_config, conditioner)
-    if config.bc_epochs is not None:
-        npg_config = dataclasses.replace(npg_config, bc_epochs=config.bc_epochs)
+    npg_config = dataclasses.replace(
+        npg_config, bc_epochs=config_lib.DAPG_BC_EPOCHS if config.bc_epochs is None else config.bc_epochs)
     return AgentSetup(npg_config, conditioner, config.num_demonstrations, config.demonstration_noise)
 
 

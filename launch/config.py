@@ -20,6 +20,13 @@ DMC_PREFIX = "dmc:"
 # The reward each agent trains on, as the paper compares them (NPG on r_o:t, T-DRL on Eq. 6).
 AGENT_REWARDS = {"npg": "sparse", "tdrl": "pose", "tdrl_dapg": "pose"}
 
+# tdrl_dapg's demonstration recipe (DART demonstrations, a long clone, a small initial
+# policy std). Measured on relocate_apple, seed 0 (launch/README.md): with hand_dapg's
+# 25 plain demonstrations, 5 epochs and log-std 0, 150 iterations reached 0 % eval
+# success; with these, 30 iterations reached 0.78 over 100 episodes.
+DAPG_NUM_DEMONSTRATIONS, DAPG_DEMONSTRATION_NOISE = 100, 0.02
+DAPG_BC_EPOCHS, DAPG_INIT_LOG_STD = 30, -3.0
+
 # Preset values for the flags a user leaves unset. `paper` is the paper's budget
 # (5000 iterations of 200 episodes of 1000 steps); `quick` fits a 2-core machine in
 # tens of minutes (about 0.7 M environment steps).
@@ -63,9 +70,9 @@ class RunConfig:
       demonstration_noise: standard deviation of the Gaussian noise added to the executed
         actions while recording them (DART; the recorded labels stay the expert's clean
         actions), in the normalised [-1, 1] action space (0: plain demonstrations).
-      bc_epochs: tdrl_dapg's behaviour-cloning epochs (None: ``NPGConfig``'s default).
+      bc_epochs: tdrl_dapg's behaviour-cloning epochs (None: ``DAPG_BC_EPOCHS``).
       init_log_std: the policy's initial log standard deviation, kept by behaviour
-        cloning (None: ``NPGConfig``'s default, 0).
+        cloning (None: ``DAPG_INIT_LOG_STD`` for tdrl_dapg, ``NPGConfig``'s 0 otherwise).
       preset: the preset that filled unset flags.
     """
 
@@ -83,8 +90,8 @@ class RunConfig:
     eval_episodes: int = 10
     video_every: int = 0
     checkpoint_every: int = 10
-    num_demonstrations: int = 25
-    demonstration_noise: float = 0.0
+    num_demonstrations: int = DAPG_NUM_DEMONSTRATIONS
+    demonstration_noise: float = DAPG_DEMONSTRATION_NOISE
     bc_epochs: int | None = None
     init_log_std: float | None = None
     preset: str = "quick"

@@ -35,14 +35,16 @@ _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (
 _WORKDIR = flags.DEFINE_string(
     "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
 _NUM_DEMONSTRATIONS = flags.DEFINE_integer(
-    "num_demonstrations", 25, "Scripted demonstration episodes for --agent=tdrl_dapg.")
+    "num_demonstrations", config_lib.DAPG_NUM_DEMONSTRATIONS,
+    "Scripted demonstration episodes for --agent=tdrl_dapg.")
 _DEMONSTRATION_NOISE = flags.DEFINE_float(
-    "demonstration_noise", 0.0, "DART: std of the Gaussian noise on the actions executed while "
+    "demonstration_noise", config_lib.DAPG_DEMONSTRATION_NOISE, "DART: std of the Gaussian noise on the actions executed while "
     "recording --agent=tdrl_dapg's demonstrations, in the [-1, 1] action space (labels stay clean).")
 _BC_EPOCHS = flags.DEFINE_integer(
-    "bc_epochs", None, "Behaviour-cloning epochs of --agent=tdrl_dapg (default: NPGConfig's, 5).")
+    "bc_epochs", None, f"Behaviour-cloning epochs of --agent=tdrl_dapg (default {config_lib.DAPG_BC_EPOCHS}).")
 _INIT_LOG_STD = flags.DEFINE_float(
-    "init_log_std", None, "The policy's initial log standard deviation (default: NPGConfig's, 0).")
+    "init_log_std", None, "The policy's initial log standard deviation (default: "
+    f"{config_lib.DAPG_INIT_LOG_STD} for --agent=tdrl_dapg, 0 otherwise).")
 _OVERWRITE = flags.DEFINE_boolean(
     "overwrite", False, "Replace a run with a different config in --workdir.")
 

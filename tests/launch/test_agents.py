@@ -35,3 +35,20 @@ def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_pa
     evaluated = launch("evaluate", f"--workdir={workdir}", "--episodes=2")
     assert evaluated.returncode == 0, evaluated.stderr[-3000:]
     assert json.loads(evaluated.stdout.strip().splitlines()[-1])["episodes"] == 2
+
+
+def test_tdrl_dapg_defaults_to_the_measured_demonstration_recipe():
+    from launch import agents
+
+    def setup(agent, **kwargs):
+        return agents.make_agent(config_lib.RunConfig(
+            task="relocate_apple", agent=agent, seed=0, num_iterations=1, num_episodes=2, horizon=20,
+            reward="pose", **kwargs))
+
+    dapg = setup("tdrl_dapg")
+    assert (dapg.num_demonstrations, dapg.demonstration_noise) == (100, 0.02)
+    assert (dapg.npg_config.bc_epochs, dapg.npg_config.init_log_std) == (30, -3.0)
+    # From scratch, T-DRL keeps the exploring initial std; flags override both.
+    assert setup("tdrl").npg_config.init_log_std == 0.0
+    custom = setup("tdrl_dapg", bc_epochs=5, init_log_std=-1.0, demonstration_noise=0.0)
+    assert (custom.npg_config.bc_epochs, custom.npg_config.init_log_std, custom.demonstration_noise) == (5, -1.0, 0.0)
