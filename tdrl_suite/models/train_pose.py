@@ -165,8 +165,9 @@ def train(model: nn.Module, train_tuples: Tuples, val_tuples: Tuples, config: Tr
             if state.step >= config.max_steps:
                 break
             index = order[i:i + batch_size]
-            noisy = affordances[index] + (rng.standard_normal(affordances[index].shape)
-                                          * noise).astype(np.float32)
+            batch_affordances = affordances[index]
+            noisy = batch_affordances + (rng.standard_normal(batch_affordances.shape)
+                                         * noise).astype(np.float32)
             state, loss = train_step(state, stats, (noisy, reference_poses[index], targets[index]))
             losses.append(loss)
         epoch += 1

@@ -93,8 +93,11 @@ class NPGActor(core.EpisodicActor):
         else:
             sample = mean + np.exp(log_std) * self._rng.standard_normal(mean.shape, np.float32)
         self._last_sample = sample
+        return self._clip_to_spec(sample)
+
+    def _clip_to_spec(self, action: np.ndarray) -> np.ndarray:
         # np.minimum/np.maximum: a third of np.clip's cost on small arrays.
-        return np.minimum(np.maximum(sample, self._low), self._high).astype(self._dtype)
+        return np.minimum(np.maximum(action, self._low), self._high).astype(self._dtype)
 
     def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep):
         del action  # The unclipped sample is what the policy's log-likelihood needs.
@@ -151,7 +154,6 @@ class ScriptedActor(NPGActor):
         self._timestep = None
         self._action_noise = float(action_noise)
         self._noise_rng = np.random.default_rng([0, self.NOISE_STREAM])
-        self.last_executed_action = None
 
     def reseed(self, seed: int):
         super().reseed(seed)
@@ -169,9 +171,7 @@ class ScriptedActor(NPGActor):
         if self._action_noise:
             action = action + self._action_noise * self._noise_rng.standard_normal(
                 action.shape, np.float32)
-        self.last_executed_action = np.minimum(np.maximum(action, self._low), self._high).astype(
-            self._dtype)
-        return self.last_executed_action
+        return self._clip_to_spec(action)
 
     def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep):
         super().observe(action, next_timestep)
