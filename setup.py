@@ -22,7 +22,6 @@ setuptools.setup(
         "jax>=0.10,<0.13",
         "flax>=0.12.8,<0.13",
         "optax>=0.2.8",
-        "orbax-checkpoint>=0.12",
         "numpy>=1.26",
         "scipy>=1.11",
         "absl-py>=2.0",
@@ -30,14 +29,15 @@ setuptools.setup(
         "gymnasium-robotics==1.4.2",
         "gymnasium>=1.0",
         "ray>=2.40",
-        "mediapy>=1.2",
         "imageio>=2.30",
+        # imageio's MP4 plugin: it ships its own ffmpeg binary (none is installed here).
         "imageio-ffmpeg>=0.5",
         "matplotlib>=3.8",
         "tensorboardX>=2.6",
-        "tqdm>=4.60",
     ],
     extras_require={
         "dev": ["pytest>=8", "pytest-timeout>=2.2"],
+        # Only for the slow test that trains a PyTorch agent on the Gymnasium adapter.
+        "torch": ["stable-baselines3>=2.3"],
     },
 )

@@ -3,7 +3,9 @@
 A checkpoint is a directory ``ckpt_<iteration>`` holding ``learner.msgpack``
 (parameters, optimizer and RNG state, via ``Learner.save``) and ``state.json``.
 It is written under a temporary name and renamed into place, so a reader (or a
-run restarted after ``kill -9``) sees whole checkpoints or none.
+run restarted after ``kill -9``) sees whole checkpoints or none. A checkpoint that
+was damaged afterwards (a truncated or foreign file) is skipped with a warning:
+restoring falls back to the newest one that validates.
 """
 
 import json
@@ -12,11 +14,17 @@ import re
 import shutil
 import tempfile
 
+from absl import logging
+
 from launch.config import write_json_atomically
 
 LEARNER_FILE = "learner.msgpack"
 STATE_FILE = "state.json"
 _NAME = re.compile(r"^ckpt_(\d{8})$")
+
+
+class CheckpointError(ValueError):
+    """A directory holds checkpoints, but none of them validates."""
 
 
 class CheckpointManager:
@@ -64,25 +72,46 @@ class CheckpointManager:
         return final
 
     def latest_state(self) -> dict | None:
-        """The newest checkpoint's ``state.json`` (no learner needed), or None."""
-        iterations = self.iterations()
-        if not iterations:
-            return None
-        with open(os.path.join(self.path(iterations[-1]), STATE_FILE)) as f:
-            return json.load(f)
+        """The ``state.json`` of the newest checkpoint whose state reads (no learner needed), or None."""
+        for iteration in reversed(self.iterations()):
+            try:
+                return self._read_state(iteration)
+            except ValueError as error:
+                logging.warning("skipping checkpoint %s: %s", self.path(iteration), error)
+        return None
 
     def restore_latest(self, learner) -> dict | None:
-        """Restores the newest checkpoint into ``learner``; returns its state, or None."""
-        state = self.latest_state()
-        if state is None:
-            return None
-        path = self.path(state["iteration"])
-        learner.restore(os.path.join(path, LEARNER_FILE))
-        if learner.version != state["iteration"]:
-            raise ValueError(
-                f"checkpoint {path} is inconsistent: learner version {learner.version}, "
-                f"iteration {state['iteration']}"
-            )
+        """Restores the newest checkpoint that validates into ``learner``; returns its state.
+
+        None when there is no checkpoint; ``CheckpointError`` naming every file that
+        failed when there are checkpoints but none validates.
+        """
+        failures = []
+        for iteration in reversed(self.iterations()):
+            path = os.path.join(self.path(iteration), LEARNER_FILE)
+            try:
+                state = self._read_state(iteration)
+                learner.restore(path)
+                if learner.version != state["iteration"]:
+                    raise ValueError(f"inconsistent: learner version {learner.version}, "
+                                     f"iteration {state['iteration']}")
+                return state
+            except (OSError, ValueError) as error:
+                logging.warning("skipping checkpoint %s: %s", path, error)
+                failures.append(f"{path} ({error})")
+        if failures:
+            raise CheckpointError(f"no checkpoint in {self._directory} validates: " + "; ".join(failures))
+        return None
+
+    def _read_state(self, iteration: int) -> dict:
+        path = os.path.join(self.path(iteration), STATE_FILE)
+        try:
+            with open(path) as f:
+                state = json.load(f)
+        except (OSError, ValueError) as error:
+            raise ValueError(f"{path} does not read as JSON: {error}") from error
+        if not isinstance(state, dict) or state.get("iteration") != iteration:
+            raise ValueError(f"{path} does not hold iteration {iteration}")
         return state
 
 

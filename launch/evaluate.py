@@ -16,7 +16,7 @@ import sys
 from absl import app, flags
 
 from launch import config as config_lib
-from launch import evaluation, experiment
+from launch import checkpointing, evaluation, experiment
 
 EVAL_FILE = "eval.json"
 EPISODES_FILE = "eval_episodes.csv"
@@ -66,7 +66,7 @@ def main(argv):
             raise config_lib.UsageError("--workdir is required")
         summary = evaluate_workdir(_WORKDIR.value, _EPISODES.value, _SEED.value,
                                    _VIDEO_EPISODES.value if _VIDEO.value else 0)
-    except (config_lib.UsageError, FileNotFoundError) as error:
+    except (config_lib.UsageError, FileNotFoundError, checkpointing.CheckpointError) as error:
         print(f"launch.evaluate: error: {error}", file=sys.stderr)
         sys.exit(2)
     print(json.dumps(summary, sort_keys=True), flush=True)

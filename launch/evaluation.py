@@ -12,7 +12,7 @@ import numpy as np
 
 from launch import environments, video
 from tdrl_suite.agents import StaticVariableSource, VariableClient, episode_seeds, reseed_environment
-from tdrl_suite.agents.npg import NPGActor
+from tdrl_suite.agents.npg import NPGActorFactory
 
 EVALUATION_STREAM = 0xE7A1  # Separates the evaluation seed stream from training's (seed, iteration).
 
@@ -55,12 +55,13 @@ class PolicyEvaluator:
     evaluations during training do not rebuild them (T-DRL's pose prior loads in seconds).
     """
 
-    def __init__(self, environment_factory, conditioner_factory=None):
+    def __init__(self, environment_factory, conditioner_factory=None,
+                 actor_factory=NPGActorFactory(deterministic=True)):
+        """``actor_factory`` as a worker's (e.g. a scripted expert's, to evaluate it the same way)."""
         self._environment = environment_factory(0)
         self._source = StaticVariableSource()
         conditioner = conditioner_factory(self._environment) if conditioner_factory else None
-        self._actor = NPGActor(VariableClient(self._source), self._environment.action_spec(),
-                               conditioner=conditioner, deterministic=True)
+        self._actor = actor_factory(self._environment, VariableClient(self._source), None, conditioner)
         self._renderer = None
 
     def __call__(self, policy_params: dict, seeds: list[int],

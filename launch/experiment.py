@@ -90,8 +90,11 @@ def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
     checkpoints = checkpointing.CheckpointManager(os.path.join(workdir, CHECKPOINT_DIR))
     latest = checkpoints.latest_state()
     if latest is not None and latest["iteration"] >= run_config.num_iterations:
-        log(f"{workdir} is complete: iteration {latest['iteration']} of {run_config.num_iterations}")
-        return latest
+        # Complete unless that checkpoint is damaged (restoring falls back past it).
+        latest = checkpoints.restore_latest(build_learner(run_config, setup, factory))
+        if latest["iteration"] >= run_config.num_iterations:
+            log(f"{workdir} is complete: iteration {latest['iteration']} of {run_config.num_iterations}")
+            return latest
     demonstrations = agents.load_or_record_demonstrations(
         setup, factory, run_config.seed, os.path.join(workdir, DEMONSTRATIONS_FILE))
     learner = build_learner(run_config, setup, factory, demonstrations)

@@ -12,7 +12,7 @@ import sys
 
 from absl import app, flags
 
-from launch import config as config_lib
+from launch import checkpointing, config as config_lib
 from launch import experiment
 
 
@@ -99,7 +99,7 @@ def main(argv):
         workdir = _WORKDIR.value or config_lib.default_workdir(run_config)
         experiment.run(run_config, workdir, overwrite=_OVERWRITE.value,
                        log=lambda line: print(line, flush=True))
-    except config_lib.UsageError as error:
+    except (config_lib.UsageError, checkpointing.CheckpointError) as error:
         print(f"launch.run: error: {error}", file=sys.stderr)
         sys.exit(2)
 

@@ -147,6 +147,11 @@ class ScriptedPolicy:
                 best = (grasp, yaw, error)
         return best[0], best[1]
 
+    @property
+    def phase(self) -> str:
+        """The current phase: approach, descend, settle, close or carry."""
+        return self._phase
+
     def _enter(self, phase):
         self._phase, self._phase_start = phase, self._step + 1
 

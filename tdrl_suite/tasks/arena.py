@@ -36,9 +36,18 @@ class TableArena(composer.Arena):
         root.option.iterations = 20
         root.option.noslip_iterations = 20
         root.option.timestep = 0.002
+        # MuJoCo's Euler integrates the gyroscopic forces of a free body explicitly:
+        # an elongated object (hammer, banana, bottle, camera) that a contact spins
+        # past a few tens of rad/s then speeds up on its own until MuJoCo aborts the
+        # step (bench/stability.py). implicitfast keeps its spin bounded, and treats
+        # the joint damping implicitly as Euler does.
+        root.option.integrator = "implicitfast"
         # The shadow map makes RGB rendering ~4x slower on Mesa llvmpipe.
         root.visual.quality.shadowsize = 2048 if shadows else 0
-        root.visual.quality.offsamples = 4
+        # No multisampling: a multisampled depth buffer resolves to the depth of its
+        # first sample (off the pixel centre by (-1/8, 3/8) of a pixel on Mesa), so
+        # an oblique surface back-projects millimetres off; one sample is the centre.
+        root.visual.quality.offsamples = 0
         root.visual.get_children("global").offwidth = 1280
         root.visual.get_children("global").offheight = 960
         root.visual.map.znear = 0.01

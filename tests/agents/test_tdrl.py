@@ -70,6 +70,34 @@ def test_episode_target_pose_comes_from_perception_and_prior(conditioner_factory
     assert not np.array_equal(worker.run_episode(6).extras["target_pose"], pose)
 
 
+def test_shipped_prior_is_fed_the_first_frame_and_its_prediction_is_the_target():
+    """Recomputes an episode's conditioning by hand from the same seed: the first frame's
+    perception, its conversion to the hand frame and the shipped prior (trained, so its
+    prediction is not the mean of the references that an untrained residual read-out gives)."""
+    from tdrl_suite import perception
+
+    factory = tdrl.PoseConditionerFactory("apple")  # The shipped prior and grasp library.
+    worker = _worker(factory)
+    extras = worker.run_episode(7).extras
+    environment = ENVIRONMENT(0)
+    core.reseed_environment(environment, 7)
+    environment.reset()
+    rng = np.random.default_rng([7, 1])  # The actor's stream: references first, then perception.
+    library = grasps.load_library("apple")
+    train_poses = library.finger_poses[library.split == "train"].astype(np.float32)
+    references = train_poses[rng.choice(len(train_poses), 4, replace=False)]
+    percept = perception.perceive(environment.physics, num_affordances=5, seed=rng)
+    affordances = tdrl.hand_affordances(percept.affordances)[np.arange(5) % len(percept.affordances)]
+    np.testing.assert_array_equal(extras["reference_poses"], references)
+    np.testing.assert_allclose(extras["affordances"], affordances, atol=1e-6)
+    expected = PosePrior.load()(affordances, references)
+    np.testing.assert_allclose(extras["target_pose"], expected, rtol=1e-5, atol=1e-6)
+    assert np.abs(expected - references.mean(axis=0)).max() > 1e-3
+    # Perception's grasp centres lie on this apple (radius 3.75 cm) as the physics has it.
+    centre = environment.task.object_position(environment.physics)
+    assert np.all(np.linalg.norm(affordances[:, :3] - centre, axis=1) < 0.06)
+
+
 def test_tdrl_iteration_runs_end_to_end(conditioner_factory):
     config = NPGConfig(num_trajectories=2, max_episode_steps=200)
     learner, history = train(

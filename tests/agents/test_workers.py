@@ -5,7 +5,9 @@ import numpy as np
 from dm_env import specs
 
 from tdrl_suite.agents import core, workers
-from tdrl_suite.agents.npg import NPGActorFactory
+from tdrl_suite.agents.npg import NPGActorFactory, ScriptedActorFactory
+from tdrl_suite.models import demos
+from tdrl_suite.tasks import relocate
 
 
 class RandomWalk(dm_env.Environment):
@@ -81,3 +83,19 @@ def test_episodes_of_tasks_with_a_success_metric_record_it():
     walk_source = core.StaticVariableSource({"policy": _params(rng), "version": 0})
     walk = workers.EpisodeWorker(workers.WorkerSpec(RandomWalk, NPGActorFactory()), walk_source)
     assert "success" not in walk.run_episode(1).extras
+
+
+def test_a_successful_episode_is_recorded_as_a_success():
+    spec = workers.WorkerSpec(workers.TaskEnvironmentFactory("relocate_apple"),
+                              ScriptedActorFactory(demos.ScriptedPolicy))
+    worker = workers.EpisodeWorker(spec, core.StaticVariableSource({"policy": {}, "version": 0}))
+    observation_spec = worker.environment.observation_spec()
+    start = sum(core.flat_observation_size(observation_spec[key])
+                for key in sorted(observation_spec) if key < "object_to_target")
+    for seed in (5, 6):
+        trajectory = worker.run_episode(seed)
+        # Success from the recorded observations alone: the object within 10 cm of the
+        # target on more than 25 steps.
+        distances = np.linalg.norm(trajectory.observations[1:, start:start + 3], axis=1)
+        assert np.sum(distances < relocate.GOAL_RADIUS) > relocate.SUCCESS_STEPS
+        assert trajectory.extras["success"] is np.True_

@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import shutil
 
 import imageio.v3 as iio
 
@@ -40,3 +41,25 @@ def test_evaluate_rejects_a_directory_without_a_run(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines()[-1].startswith("launch.evaluate: error: ")
     assert "holds no run" in result.stderr
+
+
+def test_evaluate_falls_back_past_a_truncated_newest_checkpoint_and_fails_cleanly_without_one(
+        tiny_run, tmp_path):
+    workdir = str(tmp_path / "run")
+    shutil.copytree(tiny_run[0], workdir)
+    checkpoints = os.path.join(workdir, "checkpoints")
+    newest = os.path.join(checkpoints, "ckpt_00000002", "learner.msgpack")
+    with open(newest, "r+b") as f:
+        f.truncate(os.path.getsize(newest) // 3)
+    result = launch("evaluate", f"--workdir={workdir}", "--episodes=2")
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert json.loads(result.stdout.strip().splitlines()[-1])["iteration"] == 1
+    assert f"skipping checkpoint {newest}" in result.stderr
+
+    oldest = os.path.join(checkpoints, "ckpt_00000001", "learner.msgpack")
+    open(oldest, "wb").close()
+    result = launch("evaluate", f"--workdir={workdir}", "--episodes=2")
+    assert result.returncode == 2
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("launch.evaluate: error: no checkpoint in ") and oldest in last
+    assert "Traceback" not in result.stderr

@@ -4,10 +4,11 @@ import csv
 import os
 
 import imageio.v3 as iio
+import jax
 import numpy as np
 import pytest
 
-from launch import checkpointing, evaluation, metrics, report, video
+from launch import checkpointing, environments, evaluation, metrics, report, video
 from tdrl_suite.agents import npg
 
 
@@ -37,6 +38,50 @@ def test_restore_checks_the_checkpoint_matches_the_learner(tmp_path, learner):
     manager.save(5, learner, {})  # The learner is at version 0, not 5.
     with pytest.raises(ValueError, match="inconsistent: learner version 0, iteration 5"):
         manager.restore_latest(learner)
+
+
+def _damage(path, how):
+    """Breaks a learner file as a full disk, a crash or a foreign file would."""
+    if how == "truncated":
+        with open(path, "rb") as f:
+            payload = f.read()
+        with open(path, "wb") as f:
+            f.write(payload[: len(payload) // 2])
+    elif how == "zero_byte":
+        open(path, "wb").close()
+    else:  # Another network's checkpoint: a valid file of the wrong shapes.
+        builder = npg.NPGBuilder(npg.NPGConfig(num_trajectories=2, max_episode_steps=5,
+                                               policy_hidden_sizes=(5,), value_hidden_sizes=(4,)))
+        builder.make_learner(builder.make_networks(3, 2), seed=0).save(path)
+
+
+@pytest.mark.parametrize("how", ["truncated", "zero_byte", "wrong_schema"])
+def test_restore_skips_a_damaged_newest_checkpoint_with_a_warning(tmp_path, learner, how, caplog):
+    manager = checkpointing.CheckpointManager(str(tmp_path))
+    manager.save(0, learner, {"total_steps": 7})
+    saved_policy = learner.get_variables(["policy"])[0]
+    manager.save(0, learner, {"total_steps": 7})
+    os.rename(manager.path(0), manager.path(3))  # A newer checkpoint, then damaged.
+    with open(os.path.join(manager.path(3), checkpointing.STATE_FILE), "w") as f:
+        f.write('{"iteration": 3}')
+    manager.save(0, learner, {"total_steps": 7})
+    bad = os.path.join(manager.path(3), checkpointing.LEARNER_FILE)
+    _damage(bad, how)
+    state = manager.restore_latest(learner)
+    assert state["iteration"] == 0 and state["total_steps"] == 7
+    assert f"skipping checkpoint {bad}" in caplog.text
+    restored = learner.get_variables(["policy"])[0]
+    assert all(np.array_equal(a, b) for a, b in zip(
+        jax.tree.leaves(restored), jax.tree.leaves(saved_policy)))
+
+
+def test_restore_names_every_damaged_file_when_none_validates(tmp_path, learner):
+    manager = checkpointing.CheckpointManager(str(tmp_path))
+    manager.save(0, learner, {})
+    _damage(os.path.join(manager.path(0), checkpointing.LEARNER_FILE), "zero_byte")
+    with pytest.raises(checkpointing.CheckpointError, match="ckpt_00000000/learner.msgpack"):
+        manager.restore_latest(learner)
+    assert checkpointing.CheckpointManager(str(tmp_path / "empty")).restore_latest(learner) is None
 
 
 def test_metrics_writer_drops_rows_after_the_resumed_iteration(tmp_path):
@@ -83,6 +128,21 @@ def test_evaluation_seeds_are_seeded_distinct_and_avoid_training_seeds():
     # Seeds that a run trained on are skipped even when the stream would draw them.
     avoided = evaluation.evaluation_seeds(0, 100, set(seeds[:10]))
     assert avoided[:90] == seeds[10:] and not set(avoided) & set(seeds[:10])
+
+
+def test_evaluation_scores_an_expert_1_and_a_still_hand_0():
+    from tdrl_suite.models import demos
+
+    factory = environments.make_environment_factory("relocate_apple", "dense", 200)
+    seeds = evaluation.evaluation_seeds(0, 4, exclude=set())
+    expert = evaluation.PolicyEvaluator(factory, actor_factory=npg.ScriptedActorFactory(demos.ScriptedPolicy))
+    results, _ = expert({}, seeds)
+    assert [r.success for r in results] == [True] * 4 and all(r.length == 200 for r in results)
+    assert evaluation.summarize(results)["success_rate"] == 1.0
+    builder = npg.NPGBuilder(npg.NPGConfig(num_trajectories=2, max_episode_steps=200))
+    still = builder.make_learner(builder.make_networks(82, 30), seed=0)  # Near-zero actions.
+    results, _ = evaluation.PolicyEvaluator(factory)(still.get_variables(["policy"])[0], seeds)
+    assert evaluation.summarize(results)["success_rate"] == 0.0
 
 
 def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():

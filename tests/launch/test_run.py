@@ -3,6 +3,7 @@
 import glob
 import json
 import os
+import shutil
 import signal
 import struct
 import subprocess
@@ -76,6 +77,19 @@ def test_same_command_on_a_finished_run_finds_it_complete_and_trains_nothing(tin
     assert "iter 1/" not in result.stdout
     with open(metrics_path) as f:
         assert f.read() == before
+
+
+def test_a_finished_run_whose_newest_checkpoint_is_corrupt_resumes_from_the_one_before(
+        tiny_run, tmp_path):
+    workdir = str(tmp_path / "run")
+    shutil.copytree(tiny_run[0], workdir)
+    newest = os.path.join(workdir, "checkpoints", "ckpt_00000002", "learner.msgpack")
+    open(newest, "wb").close()
+    result = launch("run", *tiny_run_args(), f"--workdir={workdir}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert f"skipping checkpoint {newest}" in result.stderr
+    assert "from the checkpoint of iteration 1" in result.stdout
+    assert [row["iteration"] for row in _rows(workdir)] == [1, 2]
 
 
 DMC_ARGS = ["--task=dmc:cartpole-balance", "--agent=npg", "--num_iterations=12", "--num_episodes=4",
@@ -171,3 +185,31 @@ def test_flagfile_is_read(tmp_path):
     flagfile.write_text("--task=relocate_camera\n--num_episodes=-2\n")
     result = launch("run", f"--flagfile={flagfile}", f"--workdir={tmp_path / 'run'}")
     assert result.returncode == 2 and "--num_episodes must be at least 1, got -2" in result.stderr
+
+
+DAPG_ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--num_demonstrations=2", "--bc_epochs=2",
+             "--num_episodes=2", "--horizon=20", "--checkpoint_every=1", "--eval_every=0",
+             "--video_every=0"]
+
+
+def test_tdrl_dapg_resumes_with_its_recorded_demonstrations_and_matches_an_uninterrupted_run(tmp_path):
+    resumed, reference = str(tmp_path / "resumed"), str(tmp_path / "reference")
+    first = launch("run", *DAPG_ARGS, "--num_iterations=1", f"--workdir={resumed}")
+    assert first.returncode == 0, first.stderr[-3000:]
+    demonstrations = os.path.join(resumed, "demonstrations.npz")
+    with open(demonstrations, "rb") as f:
+        recorded = f.read()
+    os.utime(demonstrations, (0, 0))  # A re-recording would give it a new modification time.
+    second = launch("run", *DAPG_ARGS, "--num_iterations=3", f"--workdir={resumed}")
+    assert second.returncode == 0, second.stderr[-3000:]
+    assert "from the checkpoint of iteration 1" in second.stdout
+    assert os.path.getmtime(demonstrations) == 0
+    with open(demonstrations, "rb") as f:
+        assert f.read() == recorded
+    uninterrupted = launch("run", *DAPG_ARGS, "--num_iterations=3", f"--workdir={reference}")
+    assert uninterrupted.returncode == 0, uninterrupted.stderr[-3000:]
+    rows, reference_rows = _rows(resumed), _rows(reference)
+    assert [row["iteration"] for row in rows] == [1, 2, 3]
+    for name in ("episode_return_mean", "kl", "value_loss_after"):
+        np.testing.assert_allclose([r[name] for r in rows], [r[name] for r in reference_rows],
+                                   rtol=1e-5, err_msg=name)

@@ -16,10 +16,10 @@ def _success_rate(task_name, num_episodes, seed):
 
 
 @pytest.mark.parametrize("task_name", tasks.ALL_TASKS)
-def test_scripted_policy_relocates_the_object(task_name):
-    # Four episodes per task keep the default suite short; every task must be solved
-    # at least once (the full figures are in the slow test).
-    assert _success_rate(task_name, 4, seed=0) > 0
+def test_scripted_policy_relocates_the_object_in_7_of_10_episodes(task_name):
+    # Ten episodes per task keep the default suite short; the 100-episode figures are
+    # in the slow test.
+    assert _success_rate(task_name, 10, seed=0) >= 0.7
 
 
 def test_scripted_policy_relocates_the_apple_every_time():

@@ -35,15 +35,23 @@ def test_back_projection_of_a_geom_centre(name):
     assert abs(perception_truth.signed_distance(physics, [geom], surface[None])[0]) < 0.005
 
 
-def test_rendered_table_back_projects_to_z_zero(env):
-    camera = camera_lib.make_camera(env.physics, perception.PERCEPTION_CAMERA)
+@pytest.mark.parametrize("size", [(128, 128), (96, 160)])
+@pytest.mark.parametrize("camera_name", tasks.CAMERA_NAMES)
+def test_rendered_table_back_projects_onto_the_plane_within_a_millimetre(env, camera_name, size):
+    camera = camera_lib.make_camera(env.physics, camera_name, size)
     depth = camera_lib.render_depth(env.physics, camera)
-    table = perception_truth.object_mask(env.physics, [env.task.arena.table_top],
-                                         perception.PERCEPTION_CAMERA, depth.shape)
+    table = perception_truth.object_mask(env.physics, [env.task.arena.table_top], camera_name, depth.shape)
     # Away from silhouettes: a boundary pixel's depth and label may come from either side.
-    inner = ndimage.binary_erosion(table)
-    heights = camera.back_project(depth)[inner][:, 2]
-    assert inner.sum() > 5000 and np.abs(heights).max() < 0.005
+    inner = ndimage.binary_erosion(table, iterations=2)
+    points = camera.back_project(depth)[inner]
+    # Each pixel's ray through the camera centre meets the table top (z = 0) at ray_depth.
+    rays = camera.back_project(np.ones(depth.shape))[inner] - camera.position
+    ray_depth = -camera.position[2] / rays[:, 2]
+    errors = np.abs(depth[inner] - ray_depth) * np.linalg.norm(rays, axis=1)
+    workspace = (np.abs(points[:, 0]) < 0.3) & (points[:, 1] > -0.25) & (points[:, 1] < 0.4)
+    assert workspace.sum() > 0.05 * depth.size
+    assert errors[workspace].max() < 1e-3, f"max {errors[workspace].max() * 1000:.2f} mm"
+    assert np.abs(points[workspace, 2]).max() < 1e-3
 
 
 def test_intrinsics_from_fovy_and_size(env):

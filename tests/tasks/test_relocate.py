@@ -21,19 +21,21 @@ def _teleport_object(env, position):
 
 
 @pytest.mark.parametrize("name", tasks.ALL_TASKS)
-def test_success_when_object_is_held_at_target(name):
+def test_success_when_object_is_held_within_10_cm_of_the_target(name):
     env = tasks.load(name, seed=4, horizon=40)
     env.reset()
-    steps_at_goal = 0
-    while env.task.step_count < 40:
-        # Pin the object to the target every step (a perfect hold).
-        _teleport_object(env, env.task.target_position(env.physics))
-        env.physics.forward()
+    physics = env.physics
+    centre_of_mass = physics.bind(env.task.prop.body).ipos.copy()  # In the object's frame.
+    # 30 steps held 9 cm from the target, then 10 steps at 11 cm (goal radius: 10 cm).
+    offsets = [0.09] * 30 + [0.11] * 10
+    for offset in offsets:
+        # Pin the object (upright, its centre of mass at the offset) every step.
+        target = physics.named.data.site_xpos["target"].copy()
+        _teleport_object(env, target + [offset, 0.0, 0.0] - centre_of_mass)
+        physics.forward()
         env.step(_hold_action(env))
-        steps_at_goal += env.task.goal_achieved(env.physics)
-    assert steps_at_goal > relocate.SUCCESS_STEPS
-    assert env.task.episode_success()
-    assert env.task.goal_achieved_steps.sum() == steps_at_goal
+    np.testing.assert_array_equal(env.task.goal_achieved_steps, [o < 0.1 for o in offsets])
+    assert env.task.episode_success()  # 30 steps at the goal: more than 25.
 
 
 @pytest.mark.parametrize("name", tasks.ALL_TASKS)

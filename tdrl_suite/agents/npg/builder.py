@@ -3,6 +3,7 @@
 Only this module reads the config; the learner and actor receive explicit arguments.
 """
 
+import dataclasses
 import time
 from collections.abc import Callable
 
@@ -39,19 +40,8 @@ class NPGBuilder:
         learner = learning.NPGLearner(
             networks,
             seed=seed,
-            horizon=c.max_episode_steps,
-            discount=c.discount,
-            gae_lambda=c.gae_lambda,
-            normalized_step_size=c.normalized_step_size,
-            fvp_damping=c.fvp_damping,
-            cg_iterations=c.cg_iterations,
-            cg_residual_tolerance=c.cg_residual_tolerance,
+            update_config=update_config(c),
             max_kl_factor=c.max_kl_factor,
-            min_log_std=c.min_log_std,
-            value_learning_rate=c.value_learning_rate,
-            value_batch_size=c.value_batch_size,
-            value_epochs=c.value_epochs,
-            observation_clip=c.observation_clip,
             demonstrations=demonstrations,
             demo_weight_initial=c.demo_weight_initial,
             demo_weight_decay=c.demo_weight_decay,
@@ -77,6 +67,13 @@ class NPGBuilder:
             conditioner_factory=conditioner_factory,
             seed=seed,
         )
+
+
+def update_config(config: NPGConfig) -> learning.UpdateConfig:
+    """The update's hyper-parameters out of the agent's config (the horizon is the batch's)."""
+    fields = {f.name for f in dataclasses.fields(learning.UpdateConfig)} - {"horizon"}
+    return learning.UpdateConfig(horizon=config.max_episode_steps,
+                                 **{name: getattr(config, name) for name in fields})
 
 
 def policy_sizes(environment, conditioner_factory: Callable | None = None) -> tuple[int, int]:

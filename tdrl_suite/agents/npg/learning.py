@@ -15,6 +15,7 @@ part, with w = lambda0 * lambda1^k at iteration k (mjrl's dapg.py: demo pairs ge
 constant advantage against the whitened on-policy ones); the Fisher stays on-policy.
 """
 
+import dataclasses
 import functools
 import math
 from typing import NamedTuple
@@ -51,24 +52,35 @@ class LearnerState(NamedTuple):
     key: jax.Array
 
 
+@dataclasses.dataclass(frozen=True)
+class UpdateConfig:
+    """The hyper-parameters of the jitted update (see ``NPGConfig`` for each one's meaning).
+
+    Hashable, so learners built alike share one compilation.
+    """
+
+    horizon: int
+    discount: float
+    gae_lambda: float
+    normalized_step_size: float
+    fvp_damping: float
+    cg_iterations: int
+    cg_residual_tolerance: float
+    min_log_std: float
+    value_learning_rate: float
+    value_batch_size: int
+    value_epochs: int
+    observation_clip: float
+
+
 def make_update(
     networks: networks_lib.NPGNetworks,
     value_optimizer: optax.GradientTransformation,
-    *,
-    horizon: int,
-    discount: float,
-    gae_lambda: float,
-    normalized_step_size: float,
-    fvp_damping: float,
-    cg_iterations: int,
-    cg_residual_tolerance: float,
-    min_log_std: float,
-    value_batch_size: int,
-    value_epochs: int,
-    observation_clip: float,
+    config: UpdateConfig,
 ):
     """Builds the update: (state, batch arrays, demo arrays, demo_weight, max_kl) -> (state, metrics)."""
     policy, value = networks.policy, networks.value
+    c = config
 
     def policy_step(
         policy_params, observations, actions, advantages, weights, demos, demo_weight, max_kl
@@ -77,7 +89,7 @@ def make_update(
         old_mean, old_log_std = jax.lax.stop_gradient(policy.apply(policy_params, observations))
         old_log_prob = networks_lib.gaussian_log_prob(old_mean, old_log_std, actions)
         fvp, flat, unravel = make_fisher_vector_product(
-            policy, policy_params, observations, weights, fvp_damping
+            policy, policy_params, observations, weights, c.fvp_damping
         )
 
         def surrogate(flat_params):
@@ -91,17 +103,17 @@ def make_update(
 
         surrogate_before, gradient = jax.value_and_grad(surrogate)(flat)
         direction, cg_steps, cg_residual = conjugate_gradient(
-            fvp, gradient, cg_iterations, cg_residual_tolerance
+            fvp, gradient, c.cg_iterations, c.cg_residual_tolerance
         )
         g_dot_x = jnp.vdot(gradient, direction)
-        alpha = jnp.sqrt(normalized_step_size / jnp.maximum(g_dot_x, 1e-20))
+        alpha = jnp.sqrt(c.normalized_step_size / jnp.maximum(g_dot_x, 1e-20))
         step = alpha * direction
         new_params = unravel(flat + step)
         log_std = new_params["params"]["log_std"]
-        new_params["params"]["log_std"] = jnp.maximum(log_std, min_log_std)
+        new_params["params"]["log_std"] = jnp.maximum(log_std, c.min_log_std)
 
         kl = mean_kl(policy, policy_params, new_params, observations, weights)
-        quadratic_kl = 0.5 * jnp.vdot(step, fvp(step) - fvp_damping * step)
+        quadratic_kl = 0.5 * jnp.vdot(step, fvp(step) - c.fvp_damping * step)
         finite = jnp.all(jnp.isfinite(ravel_pytree(new_params)[0])) & jnp.isfinite(kl)
         accepted = finite & (g_dot_x > 0) & (kl <= max_kl)
         new_params = jax.tree.map(
@@ -122,8 +134,8 @@ def make_update(
 
     def value_fit(value_params, opt_state, features, targets, weights, key):
         size = features.shape[0]
-        num_batches = math.ceil(size / value_batch_size)
-        padding = num_batches * value_batch_size - size
+        num_batches = math.ceil(size / c.value_batch_size)
+        padding = num_batches * c.value_batch_size - size
         features = jnp.pad(features, ((0, padding), (0, 0)))
         targets = jnp.pad(targets, (0, padding))
         weights = jnp.pad(weights, (0, padding))
@@ -148,13 +160,13 @@ def make_update(
         def epoch(carry, epoch_key):
             # Shuffle real samples to the front so padding fills whole trailing batches.
             priority = jnp.where(weights > 0, jax.random.uniform(epoch_key, weights.shape), 2.0)
-            order = jnp.argsort(priority).reshape(num_batches, value_batch_size)
+            order = jnp.argsort(priority).reshape(num_batches, c.value_batch_size)
             carry, _ = jax.lax.scan(minibatch, carry, order)
             return carry, None
 
         loss_before = loss_fn(value_params, features, targets, weights)
         (new_params, new_opt), _ = jax.lax.scan(
-            epoch, (value_params, opt_state), jax.random.split(key, value_epochs)
+            epoch, (value_params, opt_state), jax.random.split(key, c.value_epochs)
         )
         loss_after = loss_fn(new_params, features, targets, weights)
         accepted = jnp.isfinite(loss_after)
@@ -188,10 +200,10 @@ def make_update(
         learners that differ only in them share one compilation.
         """
         key, value_key = jax.random.split(state.key)
-        features = networks_lib.value_features(observations, horizon, observation_clip)
+        features = networks_lib.value_features(observations, c.horizon, c.observation_clip)
         values = value.apply(state.value_params, features)
         advantages = generalized_advantages(
-            rewards, values, mask, terminated, discount, gae_lambda
+            rewards, values, mask, terminated, c.discount, c.gae_lambda
         )
         total = jnp.sum(mask)
         adv_mean = jnp.sum(mask * advantages) / total
@@ -210,7 +222,7 @@ def make_update(
             demo_weight,
             max_kl,
         )
-        targets = discounted_returns(rewards, mask, discount)
+        targets = discounted_returns(rewards, mask, c.discount)
         value_params, value_opt_state, value_metrics = value_fit(
             state.value_params,
             state.value_opt_state,
@@ -228,19 +240,19 @@ def make_update(
 
 
 @functools.lru_cache(maxsize=None)
-def _jitted_functions(networks, value_learning_rate, **hyperparameters):
-    """(init, update), jitted once per distinct network and hyperparameters.
+def _jitted_functions(networks, config: UpdateConfig):
+    """(init, update), jitted once per distinct network and update config.
 
     Compiling the update takes seconds on a CPU; learners built alike share it.
     """
-    optimizer = optax.adam(value_learning_rate)
+    optimizer = optax.adam(config.value_learning_rate)
 
     def init(key):
         init_key, state_key = jax.random.split(key)
         policy_params, value_params = networks_lib.init_params(networks, init_key)
         return LearnerState(policy_params, value_params, optimizer.init(value_params), state_key)
 
-    update = make_update(networks, optimizer, **hyperparameters)
+    update = make_update(networks, optimizer, config)
     return jax.jit(init), jax.jit(update)
 
 
@@ -259,42 +271,17 @@ class NPGLearner(core.Learner):
         networks: networks_lib.NPGNetworks,
         *,
         seed: int,
-        horizon: int,
-        discount: float,
-        gae_lambda: float,
-        normalized_step_size: float,
-        fvp_damping: float,
-        cg_iterations: int,
-        cg_residual_tolerance: float,
+        update_config: UpdateConfig,
         max_kl_factor: float,
-        min_log_std: float,
-        value_learning_rate: float,
-        value_batch_size: int,
-        value_epochs: int,
-        observation_clip: float,
         demonstrations: core.Demonstrations | None = None,
         demo_weight_initial: float = 0.1,
         demo_weight_decay: float = 0.95,
     ):
         """``demonstrations`` turn on DAPG's demo term, weighted initial * decay^k."""
         self._networks = networks
-        self._horizon = horizon
-        self._max_kl = max_kl_factor * normalized_step_size
-        init, self._update = _jitted_functions(
-            networks,
-            value_learning_rate,
-            horizon=horizon,
-            discount=discount,
-            gae_lambda=gae_lambda,
-            normalized_step_size=normalized_step_size,
-            fvp_damping=fvp_damping,
-            cg_iterations=cg_iterations,
-            cg_residual_tolerance=cg_residual_tolerance,
-            min_log_std=min_log_std,
-            value_batch_size=value_batch_size,
-            value_epochs=value_epochs,
-            observation_clip=observation_clip,
-        )
+        self._horizon = update_config.horizon
+        self._max_kl = max_kl_factor * update_config.normalized_step_size
+        init, self._update = _jitted_functions(networks, update_config)
         self._state = init(jax.random.PRNGKey(seed))
         self._version = 0
         if demonstrations is None:
@@ -402,9 +389,25 @@ class NPGLearner(core.Learner):
             f.write(payload)
 
     def restore(self, path: str):
+        """Loads a checkpoint written by ``save``; ValueError if it is not one of this learner.
+
+        The file must unpack and match this learner's parameter structure, shapes and
+        dtypes; nothing changes when it does not.
+        """
         with open(path, "rb") as f:
             payload = f.read()
         target = {"state": self._state, "version": self._version}
-        restored = flax.serialization.from_bytes(target, payload)
+        try:
+            restored = flax.serialization.from_bytes(target, payload)
+        except Exception as error:  # msgpack and flax raise several types for a bad file.
+            raise ValueError(f"{path} is not an NPG learner checkpoint: {error}") from error
+        expected, found = jax.tree.structure(target), jax.tree.structure(restored)
+        if expected != found:
+            raise ValueError(f"{path} holds another learner's state: structure {found}, expected {expected}")
+        for want, got in zip(jax.tree.leaves(target), jax.tree.leaves(restored)):
+            if np.shape(want) != np.shape(got) or np.asarray(want).dtype != np.asarray(got).dtype:
+                raise ValueError(
+                    f"{path} holds another network: an array of shape {np.shape(got)} "
+                    f"{np.asarray(got).dtype} where this learner has {np.shape(want)} {np.asarray(want).dtype}")
         self._state = jax.tree.map(jnp.asarray, restored["state"])
         self._version = int(restored["version"])

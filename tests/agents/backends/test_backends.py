@@ -70,6 +70,23 @@ def test_worker_errors_surface_with_traceback():
             sampler.collect(_source(0), [0])
 
 
+def test_one_ray_actor_on_a_real_local_cluster_matches_local():
+    import ray
+
+    from tdrl_suite.agents.backends import ray_actors
+
+    seeds = core.episode_seeds(0, 0, 3)
+    source = _source(version=0)
+    expected = local.LocalSampler(SPEC).collect(source, seeds)
+    ray_actors.init_local_ray(num_cpus=1)
+    try:
+        with backends.make_sampler("ray", SPEC, num_workers=1) as sampler:
+            _assert_same(sampler.collect(source, seeds), expected)
+            assert len(sampler.worker_pids) == 1 and os.getpid() not in sampler.worker_pids
+    finally:
+        ray.shutdown()
+
+
 @pytest.mark.slow
 def test_ray_matches_local_and_recovers_from_killed_actor():
     import ray
