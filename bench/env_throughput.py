@@ -1,6 +1,6 @@
 """Control steps/s of each Relocate env against raw `mujoco.mj_step` on its model.
 
-    python -m bench.env_throughput [--steps=2000] [--repeats=3]
+    python -m bench.env_throughput [--steps=2000] [--repeats=3] [--integrator=euler]
 
 For each task: the composer environment (random actions, resets included), raw
 `mj_step(model, data, 5)` on the same compiled model with the same actions and a
@@ -21,6 +21,11 @@ from tdrl_suite import tasks
 _STEPS = flags.DEFINE_integer("steps", 400, "Control steps per timing block.")
 _REPEATS = flags.DEFINE_integer("repeats", 10, "Pairs of interleaved blocks.")
 _TASKS = flags.DEFINE_list("tasks", list(tasks.ALL_TASKS), "Tasks to measure.")
+_INTEGRATOR = flags.DEFINE_enum("integrator", None, ["euler", "implicitfast", "implicit"],
+                                "Override the tasks' integrator on both sides (default: theirs).")
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT}
 
 
 def _time_env(env, actions):
@@ -72,6 +77,8 @@ def main(argv):
     for name in _TASKS.value:
         env = tasks.load(name, seed=0)
         env.reset()
+        if _INTEGRATOR.value is not None:  # After the first reset, which compiles the model.
+            env.physics.model.opt.integrator = INTEGRATORS[_INTEGRATOR.value]
         initial_qpos = env.physics.data.qpos.copy()  # Object on the table, not in it.
         actions = rng.uniform(-1, 1, (steps, 30))
         controls = np.array([env.task.action_to_control(a) for a in actions])

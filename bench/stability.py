@@ -20,6 +20,8 @@ The last line is one JSON object:
 
 import json
 import multiprocessing
+import sys
+import time
 
 from absl import app, flags, logging
 import mujoco
@@ -144,9 +146,12 @@ def main(argv):
             for task in _TASKS.value for pattern in _PATTERNS.value
             for first in range(0, _EPISODES.value, CHUNK)]
     found = {task: {pattern: [] for pattern in _PATTERNS.value} for task in _TASKS.value}
+    start = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(_WORKERS.value) as pool:
-        for task, pattern, divergences in pool.imap_unordered(run_chunk, jobs):
+        for done, (task, pattern, divergences) in enumerate(pool.imap_unordered(run_chunk, jobs), 1):
             found[task][pattern].extend(divergences)
+            print(f"[{time.perf_counter() - start:6.0f} s] {done}/{len(jobs)} chunks; {task} {pattern}: "
+                  f"{len(divergences)} divergent", file=sys.stderr, flush=True)
     for task, patterns in found.items():
         print(task)
         for pattern, divergences in patterns.items():
@@ -155,6 +160,8 @@ def main(argv):
                 episode, step, state = min(divergences, key=lambda d: (d[1], d[0]))
                 line += f"; first at step {step} (episode {episode}): {state}"
             print(line, flush=True)
+    episodes = len(_TASKS.value) * len(_PATTERNS.value) * _EPISODES.value
+    print(f"{episodes} episodes in {time.perf_counter() - start:.0f} s on {_WORKERS.value} workers")
     print(json.dumps({"divergent_episodes": {task: {pattern: len(d) for pattern, d in patterns.items()}
                                              for task, patterns in found.items()},
                       "episodes_per_pattern": _EPISODES.value}))

@@ -7,13 +7,11 @@ demonstrations (DAPG: behaviour cloning, then the demo-augmented gradient).
 """
 
 import dataclasses
-import json
 import os
 from collections.abc import Callable
 
 import numpy as np
 
-from launch import config as config_lib
 from launch.config import RunConfig, UsageError
 from tdrl_suite import atomic
 from tdrl_suite.agents import Demonstrations, npg
@@ -26,28 +24,12 @@ class AgentSetup:
     """What ``launch`` builds an agent from.
 
     Attributes:
-      npg_config: the learner's configuration.
+      npg_config: the learner's configuration (demonstration settings included).
       conditioner_factory: picklable ``environment -> EpisodeConditioner``, or None.
-      num_demonstrations: scripted demonstration episodes for DAPG (0: none).
-      demonstration_noise: DART noise on the actions executed while recording them
-        (standard deviation in the normalised action space; the labels stay clean).
     """
 
     npg_config: npg.NPGConfig
     conditioner_factory: Callable | None = None
-    num_demonstrations: int = 0
-    demonstration_noise: float = 0.0
-
-    def config_dict(self) -> dict:
-        """The agent config as it reads back from JSON (tuples become lists).
-
-        ``demonstration_noise`` appears only when it is not 0, so workdirs written
-        before it existed still read as the same run.
-        """
-        payload = dict(dataclasses.asdict(self.npg_config), num_demonstrations=self.num_demonstrations)
-        if self.demonstration_noise:
-            payload["demonstration_noise"] = self.demonstration_noise
-        return json.loads(json.dumps(payload))
 
 
 def make_agent(config: RunConfig) -> AgentSetup:
@@ -60,24 +42,11 @@ def make_agent(config: RunConfig) -> AgentSetup:
         raise UsageError(
             "--reward=pose needs a per-episode target pose, which agent 'npg' does not set; "
             "use --agent=tdrl, or --reward=sparse or dense")
-    if config.num_demonstrations < 1 and config.agent == "tdrl_dapg":
-        raise UsageError(f"--num_demonstrations must be at least 1, got {config.num_demonstrations}")
-    npg_config = npg.NPGConfig(num_trajectories=config.num_episodes, max_episode_steps=config.horizon)
-    init_log_std = config.init_log_std
-    if init_log_std is None and config.agent == "tdrl_dapg":
-        init_log_std = config_lib.DAPG_INIT_LOG_STD
-    if init_log_std is not None:
-        npg_config = dataclasses.replace(npg_config, init_log_std=init_log_std)
     if config.agent == "npg":
-        return AgentSetup(npg_config)
+        return AgentSetup(config.npg)
     from tdrl_suite.agents import tdrl
 
-    conditioner = tdrl.PoseConditionerFactory(config.task[len("relocate_"):])
-    if config.agent != "tdrl_dapg":
-        return AgentSetup(npg_config, conditioner)
-    npg_config = dataclasses.replace(
-        npg_config, bc_epochs=config_lib.DAPG_BC_EPOCHS if config.bc_epochs is None else config.bc_epochs)
-    return AgentSetup(npg_config, conditioner, config.num_demonstrations, config.demonstration_noise)
+    return AgentSetup(config.npg, tdrl.PoseConditionerFactory(config.task[len("relocate_"):]))
 
 
 def demonstration_seeds(seed: int, count: int) -> list[int]:
@@ -90,7 +59,8 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
 
     Saving them lets a resumed run rebuild its DAPG learner without re-running the expert.
     """
-    if not setup.num_demonstrations:
+    npg_config = setup.npg_config
+    if not npg_config.num_demonstrations:
         return None
     if os.path.exists(path):
         with np.load(path) as data:
@@ -99,8 +69,8 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
 
     demonstrations, _ = npg.record_demonstrations(
         environment_factory, demos.ScriptedPolicy,
-        demonstration_seeds(seed, setup.num_demonstrations), setup.conditioner_factory,
-        action_noise=setup.demonstration_noise)
+        demonstration_seeds(seed, npg_config.num_demonstrations), setup.conditioner_factory,
+        action_noise=npg_config.demonstration_noise)
     with atomic.atomic_open(path) as f:
         np.savez(f, observations=demonstrations.observations, actions=demonstrations.actions)
     return demonstrations

@@ -1,9 +1,10 @@
 """The configuration of one training run: presets, validation, JSON in the workdir.
 
 Flags become a ``RunConfig`` in ``launch.run``; everything after that reads the
-config, never flags. ``RESULT_FIELDS`` decide whether an existing workdir holds
-"the same run": changing any of them in a workdir is refused unless overwritten,
-while the rest (budget, cadence, where episodes run) may change on a resume.
+config, never flags. ``RESULT_FIELDS`` and the learner's ``NPGConfig`` decide whether
+an existing workdir holds "the same run": changing any of them in a workdir is refused
+unless overwritten, while the rest (budget, cadence, where episodes run) may change on
+a resume.
 """
 
 import dataclasses
@@ -11,6 +12,7 @@ import json
 import os
 
 from tdrl_suite import atomic
+from tdrl_suite.agents.npg.config import RECIPES, NPGConfig
 
 AGENTS = ("tdrl", "npg", "tdrl_dapg")
 BACKENDS = ("local", "multiprocess", "ray")
@@ -19,13 +21,6 @@ DMC_PREFIX = "dmc:"
 
 # The reward each agent trains on, as the paper compares them (NPG on r_o:t, T-DRL on Eq. 6).
 AGENT_REWARDS = {"npg": "sparse", "tdrl": "pose", "tdrl_dapg": "pose"}
-
-# tdrl_dapg's demonstration recipe (DART demonstrations, a long clone, a small initial
-# policy std). Measured on relocate_apple, seed 0 (launch/README.md): with hand_dapg's
-# 25 plain demonstrations, 5 epochs and log-std 0, 150 iterations reached 0 % eval
-# success; with these, 30 iterations reached 0.78 over 100 episodes.
-DAPG_NUM_DEMONSTRATIONS, DAPG_DEMONSTRATION_NOISE = 100, 0.02
-DAPG_BC_EPOCHS, DAPG_INIT_LOG_STD = 30, -3.0
 
 # Preset values for the flags a user leaves unset. `paper` is the paper's budget
 # (5000 iterations of 200 episodes of 1000 steps); `quick` fits a 2-core machine in
@@ -66,14 +61,9 @@ class RunConfig:
       eval_episodes: episodes per evaluation.
       video_every: write an evaluation video every this many iterations (0: never).
       checkpoint_every: checkpoint every this many iterations (and always at the end).
-      num_demonstrations: scripted demonstration episodes of tdrl_dapg (hand_dapg: 25).
-      demonstration_noise: standard deviation of the Gaussian noise added to the executed
-        actions while recording them (DART; the recorded labels stay the expert's clean
-        actions), in the normalised [-1, 1] action space (0: plain demonstrations).
-      bc_epochs: tdrl_dapg's behaviour-cloning epochs (None: ``DAPG_BC_EPOCHS``).
-      init_log_std: the policy's initial log standard deviation, kept by behaviour
-        cloning (None: ``DAPG_INIT_LOG_STD`` for tdrl_dapg, ``NPGConfig``'s 0 otherwise).
       preset: the preset that filled unset flags.
+      npg: the learner's complete config (None: the agent's recipe, ``npg.RECIPES``);
+        its num_trajectories and max_episode_steps are num_episodes and horizon.
     """
 
     task: str
@@ -90,11 +80,8 @@ class RunConfig:
     eval_episodes: int = 10
     video_every: int = 0
     checkpoint_every: int = 10
-    num_demonstrations: int = DAPG_NUM_DEMONSTRATIONS
-    demonstration_noise: float = DAPG_DEMONSTRATION_NOISE
-    bc_epochs: int | None = None
-    init_log_std: float | None = None
     preset: str = "quick"
+    npg: NPGConfig | None = None
 
     def __post_init__(self):
         if self.agent not in AGENTS:
@@ -106,12 +93,23 @@ class RunConfig:
         for name in ("num_iterations", "num_episodes", "horizon", "num_actors", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("seed", "eval_every", "eval_episodes", "video_every", "num_demonstrations",
-                     "demonstration_noise"):
+        for name in ("seed", "eval_every", "eval_episodes", "video_every"):
             if getattr(self, name) < 0:
                 raise UsageError(f"--{name} must not be negative, got {getattr(self, name)}")
-        if self.bc_epochs is not None and self.bc_epochs < 1:
-            raise UsageError(f"--bc_epochs must be at least 1, got {self.bc_epochs}")
+        npg = self.npg or RECIPES[self.agent]
+        budget = dict(num_trajectories=self.num_episodes, max_episode_steps=self.horizon)
+        if self.npg is not None:
+            for name, value in budget.items():
+                if getattr(npg, name) != value:
+                    raise UsageError(f"--config.{name}={getattr(npg, name)} disagrees with the "
+                                     f"run's {value} (--num_episodes / --horizon set it)")
+        object.__setattr__(self, "npg", dataclasses.replace(npg, **budget))
+        if self.agent == "tdrl_dapg" and self.npg.num_demonstrations < 1:
+            raise UsageError("--config.num_demonstrations must be at least 1 for agent 'tdrl_dapg', "
+                             f"got {self.npg.num_demonstrations}")
+        if self.agent != "tdrl_dapg" and self.npg.num_demonstrations:
+            raise UsageError(f"agent {self.agent!r} learns without demonstrations; "
+                             "use --agent=tdrl_dapg for --config.num_demonstrations")
         if self.backend == "local" and self.num_actors != 1:
             raise UsageError(
                 f"--backend=local runs one actor, got --num_actors={self.num_actors}; "
@@ -123,6 +121,10 @@ class RunConfig:
     @property
     def is_dmc(self) -> bool:
         return self.task.startswith(DMC_PREFIX)
+
+    def run_fields(self) -> dict:
+        """Everything but the learner config, as JSON stores it (``npg`` is written apart)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "npg"}
 
     def result_fields(self) -> dict:
         return {name: getattr(self, name) for name in RESULT_FIELDS}
@@ -143,10 +145,15 @@ def write_json_atomically(path: str, payload: dict):
         f.write("\n")
 
 
-def save_config(workdir: str, config: RunConfig, agent_config: dict):
+def agent_config_dict(config: RunConfig) -> dict:
+    """The learner config as it reads back from JSON (tuples become lists)."""
+    return json.loads(json.dumps(dataclasses.asdict(config.npg)))
+
+
+def save_config(workdir: str, config: RunConfig):
     write_json_atomically(
         os.path.join(workdir, CONFIG_FILE),
-        {"run": dataclasses.asdict(config), "agent": agent_config},
+        {"run": config.run_fields(), "agent": agent_config_dict(config)},
     )
 
 
@@ -157,7 +164,17 @@ def load_config(workdir: str) -> tuple[RunConfig, dict]:
         raise FileNotFoundError(f"{path} does not exist: {workdir!r} holds no training run")
     with open(path) as f:
         payload = json.load(f)
-    return RunConfig(**payload["run"]), payload["agent"]
+    return RunConfig(**payload["run"], npg=npg_config_from_dict(payload["agent"])), payload["agent"]
+
+
+def npg_config_from_dict(values: dict) -> NPGConfig:
+    """An ``NPGConfig`` from its JSON form; unknown fields are refused by name."""
+    fields = {f.name: f for f in dataclasses.fields(NPGConfig)}
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise UsageError(f"unknown config fields {unknown}; valid fields: {', '.join(fields)}")
+    return NPGConfig(**{name: tuple(value) if isinstance(value, list) else value
+                        for name, value in values.items()})
 
 
 def config_differences(saved: tuple[RunConfig, dict], wanted: tuple[RunConfig, dict]) -> list[str]:

@@ -16,7 +16,7 @@ import sys
 from absl import app, flags
 
 from launch import config as config_lib
-from launch import checkpointing, evaluation, experiment
+from launch import checkpointing, console, evaluation, experiment
 
 EVAL_FILE = "eval.json"
 EPISODES_FILE = "eval_episodes.csv"
@@ -59,6 +59,7 @@ def evaluate_workdir(workdir: str, episodes: int, seed: int = 0, video_episodes:
 
 
 def main(argv):
+    console.quiet_unless_verbose()
     if len(argv) > 1:
         sys.exit(f"launch.evaluate: error: unexpected arguments {argv[1:]}")
     try:

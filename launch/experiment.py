@@ -29,12 +29,12 @@ class WorkdirConflict(config_lib.UsageError):
     """The workdir holds a run with a different config."""
 
 
-def prepare_workdir(workdir: str, run_config: config_lib.RunConfig, agent_config: dict,
-                    overwrite: bool):
+def prepare_workdir(workdir: str, run_config: config_lib.RunConfig, overwrite: bool):
     """Refuses a workdir holding a different run (unless ``overwrite``); writes the config."""
     if os.path.exists(os.path.join(workdir, config_lib.CONFIG_FILE)):
         saved = config_lib.load_config(workdir)
-        differences = config_lib.config_differences(saved, (run_config, agent_config))
+        differences = config_lib.config_differences(
+            saved, (run_config, config_lib.agent_config_dict(run_config)))
         if differences and not overwrite:
             raise WorkdirConflict(
                 f"workdir {workdir!r} holds a run with a different config "
@@ -48,7 +48,7 @@ def prepare_workdir(workdir: str, run_config: config_lib.RunConfig, agent_config
             elif os.path.exists(path):
                 os.remove(path)
     os.makedirs(workdir, exist_ok=True)
-    config_lib.save_config(workdir, run_config, agent_config)
+    config_lib.save_config(workdir, run_config)
 
 
 def build_learner(run_config: config_lib.RunConfig, setup: agents.AgentSetup, environment_factory,
@@ -84,7 +84,7 @@ def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
     setup = agents.make_agent(run_config)
     factory = environments.make_environment_factory(
         run_config.task, run_config.reward, run_config.horizon)
-    prepare_workdir(workdir, run_config, setup.config_dict(), overwrite)
+    prepare_workdir(workdir, run_config, overwrite)
     log(f"{run_config.run_name()}: {run_config.num_iterations} iterations x "
         f"{run_config.num_episodes} episodes x {run_config.horizon} steps in {workdir}")
     checkpoints = checkpointing.CheckpointManager(os.path.join(workdir, CHECKPOINT_DIR))

@@ -3,17 +3,24 @@
     python -m launch.run --task=relocate_camera                 # T-DRL, quick preset, ./runs/...
     python -m launch.run --task=dmc:cartpole-balance --num_iterations=50
     python -m launch.run --task=relocate_bottle --agent=npg --preset=paper --backend=ray --num_actors=16
+    python -m launch.run --task=relocate_apple --agent=tdrl_dapg --config.normalized_step_size=0.02
 
 Re-running the same command resumes from the newest checkpoint in the workdir.
-Flags left unset take the preset's value (``launch.config.PRESET_VALUES``).
+Flags left unset take the preset's value (``launch.config.PRESET_VALUES``); the learner
+starts from the agent's recipe (``tdrl_suite.agents.npg.RECIPES``) and every one of its
+``NPGConfig`` fields can be set as ``--config.<field>=<value>`` (or in a ``--flagfile``).
 """
 
+import dataclasses
+import re
 import sys
+import typing
 
 from absl import app, flags
 
-from launch import checkpointing, config as config_lib
+from launch import checkpointing, config as config_lib, console
 from launch import experiment
+from tdrl_suite.agents.npg import config as npg_config_lib
 
 
 
@@ -34,17 +41,6 @@ _BACKEND = flags.DEFINE_string("backend", "local", f"One of {', '.join(config_li
 _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (default: start one).")
 _WORKDIR = flags.DEFINE_string(
     "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
-_NUM_DEMONSTRATIONS = flags.DEFINE_integer(
-    "num_demonstrations", config_lib.DAPG_NUM_DEMONSTRATIONS,
-    "Scripted demonstration episodes for --agent=tdrl_dapg.")
-_DEMONSTRATION_NOISE = flags.DEFINE_float(
-    "demonstration_noise", config_lib.DAPG_DEMONSTRATION_NOISE, "DART: std of the Gaussian noise on the actions executed while "
-    "recording --agent=tdrl_dapg's demonstrations, in the [-1, 1] action space (labels stay clean).")
-_BC_EPOCHS = flags.DEFINE_integer(
-    "bc_epochs", None, f"Behaviour-cloning epochs of --agent=tdrl_dapg (default {config_lib.DAPG_BC_EPOCHS}).")
-_INIT_LOG_STD = flags.DEFINE_float(
-    "init_log_std", None, "The policy's initial log standard deviation (default: "
-    f"{config_lib.DAPG_INIT_LOG_STD} for --agent=tdrl_dapg, 0 otherwise).")
 _OVERWRITE = flags.DEFINE_boolean(
     "overwrite", False, "Replace a run with a different config in --workdir.")
 
@@ -64,6 +60,62 @@ _PRESET_FLAGS = {
 }
 
 
+def _field_help() -> dict:
+    """{field: its sentence} from ``NPGConfig``'s ``Attributes:`` docstring."""
+    text = npg_config_lib.NPGConfig.__doc__.split("Attributes:", 1)[1]
+    entries = re.findall(r"^      (\w+): (.*?)(?=^      \w+: |\Z)", text, re.S | re.M)
+    return {name: " ".join(body.split()) for name, body in entries}
+
+
+def _define_config_flags() -> dict:
+    """One ``--config.<field>`` flag per ``NPGConfig`` field, unset by default."""
+    help_text, holders = _field_help(), {}
+    for field in dataclasses.fields(npg_config_lib.NPGConfig):
+        kind = typing.get_origin(field.type) or field.type
+        text = f"NPGConfig.{field.name}: {help_text.get(field.name, '')}"
+        name = f"{CONFIG_PREFIX}{field.name}"
+        if kind is tuple:
+            holders[field.name] = flags.DEFINE_list(name, None, text + " Comma-separated.")
+        else:
+            define = {bool: flags.DEFINE_boolean, int: flags.DEFINE_integer,
+                      float: flags.DEFINE_float, str: flags.DEFINE_string}[kind]
+            holders[field.name] = define(name, None, text)
+    return holders
+
+
+CONFIG_PREFIX = "config."
+_CONFIG_FLAGS = _define_config_flags()
+
+
+def config_overrides() -> dict:
+    """The ``NPGConfig`` fields given as ``--config.<field>`` flags."""
+    overrides = {}
+    for name, holder in _CONFIG_FLAGS.items():
+        if holder.value is not None:
+            value = holder.value
+            if isinstance(value, list):
+                try:
+                    value = tuple(int(item) for item in value)
+                except ValueError as error:
+                    raise config_lib.UsageError(
+                        f"--{CONFIG_PREFIX}{name} takes comma-separated integers, got {value}") from error
+            overrides[name] = value
+    return overrides
+
+
+def parse_flags(argv: list[str]) -> list[str]:
+    """absl's parsing, with a misspelt ``--config.<field>`` refused in one line (exit 2)."""
+    try:
+        return flags.FLAGS(argv)
+    except flags.UnrecognizedFlagError as error:
+        if not error.flagname.startswith(CONFIG_PREFIX):
+            raise
+        valid = ", ".join(f.name for f in dataclasses.fields(npg_config_lib.NPGConfig))
+        print(f"launch.run: error: unknown config field {error.flagname[len(CONFIG_PREFIX):]!r}; "
+              f"valid fields: {valid}", file=sys.stderr)
+        sys.exit(2)
+
+
 def run_config_from_flags() -> config_lib.RunConfig:
     """The run's config: flags as given, the preset's values for those left unset."""
     if _TASK.value is None:
@@ -79,19 +131,33 @@ def run_config_from_flags() -> config_lib.RunConfig:
               for name, holder in _PRESET_FLAGS.items()}
     is_dmc = _TASK.value.startswith(config_lib.DMC_PREFIX)
     agent = _AGENT.value or ("npg" if is_dmc else "tdrl")
+    if agent not in config_lib.AGENTS:
+        raise config_lib.UsageError(f"unknown agent {agent!r}; valid agents: {', '.join(config_lib.AGENTS)}")
     reward = _REWARD.value
     if reward is None and not is_dmc:
         reward = config_lib.AGENT_REWARDS.get(agent)
-    return config_lib.RunConfig(
+    overrides = config_overrides()
+    # The budget flags and their --config spellings are one setting; --config wins over a preset.
+    for flag, field in (("num_episodes", "num_trajectories"), ("horizon", "max_episode_steps")):
+        if field in overrides:
+            if _PRESET_FLAGS[flag].value not in (None, overrides[field]):
+                raise config_lib.UsageError(
+                    f"--{flag}={_PRESET_FLAGS[flag].value} and --{CONFIG_PREFIX}{field}="
+                    f"{overrides[field]} disagree; give one")
+            values[flag] = overrides[field]
+    recipe_run = config_lib.RunConfig(  # Checks the run's own flags; npg: the agent's recipe.
         task=_TASK.value, agent=agent, seed=_SEED.value, reward=reward,
         num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,
-        num_demonstrations=_NUM_DEMONSTRATIONS.value,
-        demonstration_noise=_DEMONSTRATION_NOISE.value, bc_epochs=_BC_EPOCHS.value,
-        init_log_std=_INIT_LOG_STD.value,
         preset=_PRESET.value, **values)
+    try:
+        npg = dataclasses.replace(recipe_run.npg, **overrides)
+    except ValueError as error:  # NPGConfig's own range checks.
+        raise config_lib.UsageError(str(error)) from error
+    return dataclasses.replace(recipe_run, npg=npg)
 
 
 def main(argv):
+    console.quiet_unless_verbose()
     if len(argv) > 1:
         sys.exit(f"launch.run: error: unexpected arguments {argv[1:]}; flags look like --name=value")
     try:
@@ -105,4 +171,4 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    app.run(main)
+    app.run(main, flags_parser=parse_flags)

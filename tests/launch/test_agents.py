@@ -1,7 +1,9 @@
 """The T-DRL agents through launch.run: perception, pose prior, pose reward, DAPG demonstrations."""
 
+import dataclasses
 import json
 import os
+import re
 
 import imageio.v3 as iio
 import numpy as np
@@ -9,8 +11,8 @@ import numpy as np
 from launch import config as config_lib, metrics, video
 from tests.launch.conftest import launch
 
-ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--num_demonstrations=2",
-        "--demonstration_noise=0.02", "--bc_epochs=3", "--num_iterations=1",
+ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--config.num_demonstrations=2",
+        "--config.demonstration_noise=0.02", "--config.bc_epochs=3", "--num_iterations=1",
         "--num_episodes=2", "--horizon=20", "--eval_every=1", "--eval_episodes=1", "--video_every=1"]
 
 
@@ -37,18 +39,50 @@ def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_pa
     assert json.loads(evaluated.stdout.strip().splitlines()[-1])["episodes"] == 2
 
 
-def test_tdrl_dapg_defaults_to_the_measured_demonstration_recipe():
-    from launch import agents
+def test_each_agent_starts_from_its_named_recipe_at_the_run_budget():
+    from tdrl_suite.agents import npg
 
-    def setup(agent, **kwargs):
-        return agents.make_agent(config_lib.RunConfig(
+    def npg_config(agent, **kwargs):
+        return config_lib.RunConfig(
             task="relocate_apple", agent=agent, seed=0, num_iterations=1, num_episodes=2, horizon=20,
-            reward="pose", **kwargs))
+            reward="pose", **kwargs).npg
 
-    dapg = setup("tdrl_dapg")
+    dapg = npg_config("tdrl_dapg")
     assert (dapg.num_demonstrations, dapg.demonstration_noise) == (100, 0.02)
-    assert (dapg.npg_config.bc_epochs, dapg.npg_config.init_log_std) == (30, -3.0)
-    # From scratch, T-DRL keeps the exploring initial std; flags override both.
-    assert setup("tdrl").npg_config.init_log_std == 0.0
-    custom = setup("tdrl_dapg", bc_epochs=5, init_log_std=-1.0, demonstration_noise=0.0)
-    assert (custom.npg_config.bc_epochs, custom.npg_config.init_log_std, custom.demonstration_noise) == (5, -1.0, 0.0)
+    assert (dapg.bc_epochs, dapg.init_log_std) == (30, -3.0)
+    assert dapg == dataclasses.replace(npg.DART_DAPG, num_trajectories=2, max_episode_steps=20)
+    # From scratch, T-DRL keeps the exploring initial std.
+    assert npg_config("tdrl").init_log_std == 0.0 and npg_config("tdrl").num_demonstrations == 0
+    custom = dataclasses.replace(npg.DART_DAPG, num_trajectories=2, max_episode_steps=20, bc_epochs=5)
+    assert npg_config("tdrl_dapg", npg=custom).bc_epochs == 5
+
+
+def test_config_flags_reach_every_field_are_recorded_and_misspellings_are_refused(tmp_path):
+    from tdrl_suite.agents import npg
+
+    helpfull = launch("run", "--helpfull").stdout
+    assert set(re.findall(r"--config\.(\w+):", helpfull)) == {f.name for f in dataclasses.fields(npg.NPGConfig)}
+    workdir = str(tmp_path / "run")
+    result = launch("run", "--task=dmc:cartpole-balance", "--num_iterations=1", "--num_episodes=2",
+                    "--horizon=20", "--eval_every=0", "--video_every=0",
+                    "--config.normalized_step_size=0.02", "--config.policy_hidden_sizes=16,8",
+                    "--config.demo_weight_decay=0.5", f"--workdir={workdir}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_config, agent_config = config_lib.load_config(workdir)
+    assert agent_config["normalized_step_size"] == 0.02 and agent_config["policy_hidden_sizes"] == [16, 8]
+    assert run_config.npg.policy_hidden_sizes == (16, 8) and run_config.npg.num_trajectories == 2
+    assert run_config.npg == dataclasses.replace(
+        npg.PAPER_NPG, num_trajectories=2, max_episode_steps=20, normalized_step_size=0.02,
+        policy_hidden_sizes=(16, 8), demo_weight_decay=0.5)
+    # A flagfile reaches the same fields; a setting that differs from the saved run is refused.
+    flagfile = tmp_path / "flags.txt"
+    flagfile.write_text("--config.normalized_step_size=0.03\n")
+    refused = launch("run", "--task=dmc:cartpole-balance", "--num_iterations=1", "--num_episodes=2",
+                     "--horizon=20", f"--flagfile={flagfile}", "--config.policy_hidden_sizes=16,8",
+                     "--config.demo_weight_decay=0.5", f"--workdir={workdir}")
+    assert refused.returncode == 2 and "agent.normalized_step_size: 0.02 -> 0.03" in refused.stderr
+    misspelt = launch("run", "--task=dmc:cartpole-balance", "--config.normalised_step_size=0.1")
+    assert misspelt.returncode == 2
+    (line,) = misspelt.stderr.strip().splitlines()
+    assert line.startswith("launch.run: error: unknown config field 'normalised_step_size'; valid fields: ")
+    assert "normalized_step_size" in line and "bc_epochs" in line

@@ -1,7 +1,5 @@
 """DART demonstrations make behaviour cloning work on a Relocate task (slow: about a minute)."""
 
-import dataclasses
-
 import pytest
 
 from launch import agents, environments, evaluation
@@ -14,13 +12,13 @@ from tdrl_suite.models import demos
 def test_cloning_dart_demonstrations_succeeds_on_relocate_apple():
     run_config = config_lib.RunConfig(
         task="relocate_apple", agent="tdrl_dapg", seed=0, num_iterations=1, num_episodes=1,
-        horizon=200, reward="pose", num_demonstrations=100, demonstration_noise=0.02)
+        horizon=200, reward="pose")  # The recipe: 100 demonstrations, sigma 0.02, 30 epochs.
     setup = agents.make_agent(run_config)
     factory = environments.make_environment_factory("relocate_apple", "pose", 200)
     demonstrations, _ = npg.record_demonstrations(
         factory, demos.ScriptedPolicy, agents.demonstration_seeds(0, 100),
         setup.conditioner_factory, action_noise=0.02)
-    builder = npg.NPGBuilder(dataclasses.replace(setup.npg_config, bc_epochs=30))
+    builder = npg.NPGBuilder(setup.npg_config)
     learner = builder.make_learner(
         builder.make_networks(*npg.policy_sizes(factory(0), setup.conditioner_factory)), 0,
         demonstrations)

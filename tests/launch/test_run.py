@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from tensorboardX.proto import event_pb2
 
-from launch import agents, checkpointing, config as config_lib, metrics
+from launch import checkpointing, config as config_lib, metrics
 from tests.launch.conftest import REPO_ROOT, TINY_OVERRIDES, launch, tiny_run_args
 
 
@@ -128,7 +128,7 @@ def test_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupte
     reference = str(tmp_path / "reference")
     other = config_lib.RunConfig(task="dmc:cartpole-balance", agent="npg", seed=5,
                                  num_iterations=12, num_episodes=4, horizon=50, reward=None)
-    config_lib.save_config(reference, other, agents.make_agent(other).config_dict())
+    config_lib.save_config(reference, other)
     refused = launch("run", *DMC_ARGS, f"--workdir={reference}")
     assert refused.returncode == 2
     assert "holds a run with a different config (seed: 5 -> 0); pass --overwrite" in refused.stderr
@@ -150,12 +150,17 @@ BAD_FLAGS = [
     ([], "--task is required; valid tasks: relocate_apple"),
     (["--task=relocate_camera", "--agent=ppo"], "unknown agent 'ppo'; valid agents: tdrl, npg, tdrl_dapg"),
     (["--task=dmc:cartpole-balance", "--agent=tdrl"], "agent 'tdrl' perceives a Relocate object"),
-    (["--task=relocate_camera", "--agent=tdrl_dapg", "--num_demonstrations=0"],
-     "--num_demonstrations must be at least 1, got 0"),
-    (["--task=relocate_camera", "--agent=tdrl_dapg", "--demonstration_noise=-0.1"],
-     "--demonstration_noise must not be negative, got -0.1"),
-    (["--task=relocate_camera", "--agent=tdrl_dapg", "--bc_epochs=0"],
-     "--bc_epochs must be at least 1, got 0"),
+    (["--task=relocate_camera", "--agent=tdrl_dapg", "--config.num_demonstrations=0"],
+     "--config.num_demonstrations must be at least 1 for agent 'tdrl_dapg', got 0"),
+    (["--task=relocate_camera", "--agent=tdrl", "--config.num_demonstrations=5"],
+     "agent 'tdrl' learns without demonstrations"),
+    (["--task=relocate_camera", "--agent=tdrl_dapg", "--config.demonstration_noise=-0.1"],
+     "NPGConfig.demonstration_noise must be >= 0, got -0.1"),
+    (["--task=relocate_camera", "--config.value_epochs=0"], "NPGConfig.value_epochs must be positive, got 0"),
+    (["--task=relocate_camera", "--config.policy_hidden_sizes=64,wide"],
+     "--config.policy_hidden_sizes takes comma-separated integers"),
+    (["--task=relocate_camera", "--num_episodes=8", "--config.num_trajectories=16"],
+     "--num_episodes=8 and --config.num_trajectories=16 disagree"),
     (["--task=relocate_camera", "--num_episodes=-4"], "--num_episodes must be at least 1, got -4"),
     (["--task=relocate_camera", "--num_iterations=0"], "--num_iterations must be at least 1, got 0"),
     (["--task=relocate_camera", "--horizon=-1"], "--horizon must be at least 1, got -1"),
@@ -187,7 +192,8 @@ def test_flagfile_is_read(tmp_path):
     assert result.returncode == 2 and "--num_episodes must be at least 1, got -2" in result.stderr
 
 
-DAPG_ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--num_demonstrations=2", "--bc_epochs=2",
+DAPG_ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--config.num_demonstrations=2",
+             "--config.bc_epochs=2",
              "--num_episodes=2", "--horizon=20", "--checkpoint_every=1", "--eval_every=0",
              "--video_every=0"]
 
@@ -213,3 +219,13 @@ def test_tdrl_dapg_resumes_with_its_recorded_demonstrations_and_matches_an_unint
     for name in ("episode_return_mean", "kl", "value_loss_after"):
         np.testing.assert_allclose([r[name] for r in rows], [r[name] for r in reference_rows],
                                    rtol=1e-5, err_msg=name)
+
+
+def test_the_console_shows_the_run_and_the_plumbing_only_with_verbosity(tmp_path):
+    args = ["--task=dmc:cartpole-balance", "--num_iterations=1", "--num_episodes=2", "--horizon=20",
+            "--eval_every=0", "--video_every=0"]
+    quiet = launch("run", *args, f"--workdir={tmp_path / 'quiet'}")
+    assert quiet.returncode == 0, quiet.stderr[-3000:]
+    assert "iter 1/1" in quiet.stdout and quiet.stderr.strip() == ""
+    verbose = launch("run", *args, "--verbosity=0", f"--workdir={tmp_path / 'verbose'}")
+    assert verbose.returncode == 0 and "Unable to initialize backend" in verbose.stderr

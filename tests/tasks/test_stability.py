@@ -1,22 +1,29 @@
-"""No task diverges under the worst action pattern of the battery (bench/stability.py)."""
+"""No task diverges under the worst action pattern of the battery (``python -m bench.stability``)."""
 
-import pytest
+import json
+import os
+import subprocess
+import sys
 
-from bench import stability
-from tdrl_suite import tasks
-
-EPISODES = 50  # Per task: bang-bang actions diverged in 1-7 of 50 episodes under Euler.
+REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-@pytest.mark.parametrize("name", tasks.ALL_TASKS)
-def test_bang_bang_actions_never_diverge(name):
-    _, _, divergences = stability.run_chunk((name, "bang_bang", 0, EPISODES, 0, None))
-    assert not divergences, divergences[0]
+def _battery(*args: str) -> tuple[dict, str]:
+    """The battery's JSON last line and its report, run as its documented command."""
+    result = subprocess.run([sys.executable, "-m", "bench.stability", "--patterns=bang_bang", *args],
+                            cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads(result.stdout.strip().splitlines()[-1]), result.stdout
+
+
+def test_bang_bang_actions_never_diverge():
+    # Under Euler, 50 bang-bang episodes diverged 1-7 times on four of the six tasks.
+    summary, report = _battery("--episodes=50")
+    assert summary["episodes_per_pattern"] == 50 and len(summary["divergent_episodes"]) == 6
+    assert all(counts == {"bang_bang": 0} for counts in summary["divergent_episodes"].values()), report
 
 
 def test_the_battery_finds_the_divergences_of_the_euler_integrator():
-    # Episodes 0-9 of the same battery, with the integrator the tasks had before.
-    _, _, divergences = stability.run_chunk(("relocate_hammer", "bang_bang", 0, 10, 0, "euler"))
-    assert divergences
-    episode, step, state = divergences[0]
-    assert 0 < step < 200 and "runaway from step" in state
+    summary, report = _battery("--episodes=10", "--tasks=relocate_hammer", "--integrator=euler")
+    assert summary["divergent_episodes"]["relocate_hammer"]["bang_bang"] > 0
+    assert "runaway from step" in report

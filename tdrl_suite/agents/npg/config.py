@@ -1,4 +1,4 @@
-"""NPG configuration; defaults follow mjrl's NPG and hand_dapg's relocate setting."""
+"""NPG configuration and named recipes; defaults follow mjrl's NPG and hand_dapg's relocate setting."""
 
 import dataclasses
 
@@ -26,6 +26,11 @@ class NPGConfig:
       value_batch_size: minibatch size of the value fit.
       value_epochs: passes over the batch in the value fit.
       observation_clip: value-function inputs are clipped to +-observation_clip.
+      num_demonstrations: scripted demonstration episodes recorded for DAPG (0: none;
+        hand_dapg: 25).
+      demonstration_noise: DART: standard deviation of the Gaussian noise on the actions
+        executed while recording the demonstrations, in the normalised [-1, 1] action
+        space; the recorded labels stay the expert's clean actions (0: plain demonstrations).
       demo_weight_initial: DAPG's lambda0, weight of the demo term at iteration 0
         (used only when the learner is given demonstrations).
       demo_weight_decay: DAPG's lambda1, the demo weight's decay per iteration.
@@ -52,6 +57,8 @@ class NPGConfig:
     value_batch_size: int = 64
     value_epochs: int = 2
     observation_clip: float = 10.0
+    num_demonstrations: int = 0
+    demonstration_noise: float = 0.0
     demo_weight_initial: float = 0.1
     demo_weight_decay: float = 0.95
     bc_epochs: int = 5
@@ -71,7 +78,7 @@ class NPGConfig:
         for name in ("discount", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"NPGConfig.{name} must lie in [0, 1], got {getattr(self, name)}")
-        for name in ("demo_weight_initial", "bc_epochs"):
+        for name in ("demo_weight_initial", "bc_epochs", "num_demonstrations", "demonstration_noise"):
             if getattr(self, name) < 0:
                 raise ValueError(f"NPGConfig.{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.demo_weight_decay <= 1.0:
@@ -80,3 +87,16 @@ class NPGConfig:
             )
         if self.fvp_damping < 0:
             raise ValueError(f"NPGConfig.fvp_damping must be >= 0, got {self.fvp_damping}")
+
+
+# Named recipes: the learner settings each agent trains with. ``launch.run --agent=A``
+# starts from RECIPES[A] (its budget flags then set num_trajectories and
+# max_episode_steps), so ``npg.train(..., config=RECIPES[A])`` runs the same learner.
+# The measured effect of each recipe's values is recorded in results/ and launch/README.md.
+PAPER_NPG = NPGConfig()  # The paper's baseline: mjrl's NPG on the sparse reward.
+PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose reward.
+# T-DRL with DART demonstrations: 100 demonstrations with sigma 0.02, a 30-epoch clone and
+# a small initial policy std (cloning keeps it: at log-std 0 the cloned mean drowns in noise).
+DART_DAPG = NPGConfig(num_demonstrations=100, demonstration_noise=0.02, bc_epochs=30,
+                      init_log_std=-3.0)
+RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
