@@ -6,9 +6,10 @@ import pytest
 from tdrl_suite import tasks
 from tdrl_suite.models import demos
 
-# Success over 100 seeded episodes (seed 0), measured (the hammer: 0.98 on seed 1).
-MEASURED_SUCCESS = {"relocate_apple": 1.0, "relocate_banana": 0.98, "relocate_light_bulb": 0.99,
-                    "relocate_camera": 0.93, "relocate_hammer": 0.95, "relocate_bottle": 0.95}
+# Success over 100 seeded episodes (seed 0), measured on 15 Dec 2026 with the implicitfast
+# integrator (with Euler: 1.0, 0.98, 0.99, 0.93, 0.95, 0.95).
+MEASURED_SUCCESS = {"relocate_apple": 1.0, "relocate_banana": 0.97, "relocate_light_bulb": 1.0,
+                    "relocate_camera": 0.93, "relocate_hammer": 0.94, "relocate_bottle": 0.94}
 
 
 def _success_rate(task_name, num_episodes, seed):
