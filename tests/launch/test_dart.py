@@ -12,7 +12,7 @@ from tdrl_suite.models import demos
 def test_cloning_dart_demonstrations_succeeds_on_relocate_apple():
     run_config = config_lib.RunConfig(
         task="relocate_apple", agent="tdrl_dapg", seed=0, num_iterations=1, num_episodes=1,
-        horizon=200, reward="pose")  # The recipe: 100 demonstrations, sigma 0.02, 30 epochs.
+        horizon=200, reward="pose")  # The recipe's clone: 30 epochs (100 demonstrations here).
     setup = agents.make_agent(run_config)
     factory = environments.make_environment_factory("relocate_apple", "pose", 200)
     demonstrations, _ = npg.record_demonstrations(

@@ -95,8 +95,10 @@ class NPGConfig:
 # The measured effect of each recipe's values is recorded in results/ and launch/README.md.
 PAPER_NPG = NPGConfig()  # The paper's baseline: mjrl's NPG on the sparse reward.
 PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose reward.
-# T-DRL with DART demonstrations: 100 demonstrations with sigma 0.02, a 30-epoch clone and
-# a small initial policy std (cloning keeps it: at log-std 0 the cloned mean drowns in noise).
-DART_DAPG = NPGConfig(num_demonstrations=100, demonstration_noise=0.02, bc_epochs=30,
+# T-DRL with DART demonstrations: 400 demonstrations with sigma 0.02 (80 k environment
+# steps; the clone improves markedly from 100 to 400, results/runs/*_bc100 and *_bc400),
+# a 30-epoch clone and a small initial policy std (cloning keeps it: at log-std 0 the
+# cloned mean drowns in noise).
+DART_DAPG = NPGConfig(num_demonstrations=400, demonstration_noise=0.02, bc_epochs=30,
                       init_log_std=-3.0)
 RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
