@@ -224,8 +224,10 @@ def test_tdrl_dapg_resumes_with_its_recorded_demonstrations_and_matches_an_unint
 def test_the_console_shows_the_run_and_the_plumbing_only_with_verbosity(tmp_path):
     args = ["--task=dmc:cartpole-balance", "--num_iterations=1", "--num_episodes=2", "--horizon=20",
             "--eval_every=0", "--video_every=0"]
-    quiet = launch("run", *args, f"--workdir={tmp_path / 'quiet'}")
+    # With Ray, as a new user tried it: JAX's TPU probe, fork warnings and Ray's DEBUG lines.
+    quiet = launch("run", *args, "--backend=ray", "--num_actors=1", f"--workdir={tmp_path / 'quiet'}")
     assert quiet.returncode == 0, quiet.stderr[-3000:]
-    assert "iter 1/1" in quiet.stdout and quiet.stderr.strip() == ""
+    assert "iter 1/1" in quiet.stdout and quiet.stderr.strip() == "", quiet.stderr[-3000:]
+    assert "DEBUG" not in quiet.stdout
     verbose = launch("run", *args, "--verbosity=0", f"--workdir={tmp_path / 'verbose'}")
     assert verbose.returncode == 0 and "Unable to initialize backend" in verbose.stderr

@@ -6,6 +6,7 @@ and is replaced.
 """
 
 import collections
+import logging as std_logging
 import os
 
 import ray
@@ -40,7 +41,8 @@ def init_local_ray(num_cpus: int | None = None):
         num_cpus=num_cpus,
         include_dashboard=False,
         runtime_env={"env_vars": {"PYTHONPATH": python_path}},
-        logging_level=logging.WARNING,
+        # Ray takes a standard logging level: absl's WARNING is -1, which let every DEBUG line through.
+        logging_level=std_logging.WARNING,
     )
 
 

@@ -1,5 +1,6 @@
 """Backends run the same seeded episodes to the same trajectories, and survive dead actors."""
 
+import contextlib
 import os
 import signal
 import threading
@@ -70,41 +71,38 @@ def test_worker_errors_surface_with_traceback():
             sampler.collect(_source(0), [0])
 
 
-def test_one_ray_actor_on_a_real_local_cluster_matches_local():
+@contextlib.contextmanager
+def _ray_sampler(num_workers):
+    """A Ray sampler of ``num_workers`` actors on a real local cluster of as many CPUs."""
     import ray
 
     from tdrl_suite.agents.backends import ray_actors
 
-    seeds = core.episode_seeds(0, 0, 3)
-    source = _source(version=0)
-    expected = local.LocalSampler(SPEC).collect(source, seeds)
-    ray_actors.init_local_ray(num_cpus=1)
+    ray_actors.init_local_ray(num_cpus=num_workers)
     try:
-        with backends.make_sampler("ray", SPEC, num_workers=1) as sampler:
-            _assert_same(sampler.collect(source, seeds), expected)
-            assert len(sampler.worker_pids) == 1 and os.getpid() not in sampler.worker_pids
+        with backends.make_sampler("ray", SPEC, num_workers=num_workers) as sampler:
+            yield sampler
     finally:
         ray.shutdown()
+
+
+def test_one_ray_actor_on_a_real_local_cluster_matches_local():
+    seeds, source = core.episode_seeds(0, 0, 3), _source(version=0)
+    expected = local.LocalSampler(SPEC).collect(source, seeds)
+    with _ray_sampler(1) as sampler:
+        _assert_same(sampler.collect(source, seeds), expected)
+        assert len(sampler.worker_pids) == 1 and os.getpid() not in sampler.worker_pids
 
 
 @pytest.mark.slow
 def test_ray_matches_local_and_recovers_from_killed_actor():
-    import ray
-
-    from tdrl_suite.agents.backends import ray_actors
-
-    seeds = core.episode_seeds(0, 0, 6)
-    source = _source(version=0)
+    seeds, source = core.episode_seeds(0, 0, 6), _source(version=0)
     expected = local.LocalSampler(SPEC).collect(source, seeds)
-    ray_actors.init_local_ray(num_cpus=2)
-    try:
-        with backends.make_sampler("ray", SPEC, num_workers=2) as sampler:
-            _assert_same(sampler.collect(source, seeds), expected)
-            os.kill(sampler.worker_pids[0], signal.SIGKILL)
-            _assert_same(sampler.collect(source, seeds), expected)
-            assert sampler.num_failures >= 1
-    finally:
-        ray.shutdown()
+    with _ray_sampler(2) as sampler:
+        _assert_same(sampler.collect(source, seeds), expected)
+        os.kill(sampler.worker_pids[0], signal.SIGKILL)
+        _assert_same(sampler.collect(source, seeds), expected)
+        assert sampler.num_failures >= 1
 
 
 def test_training_iteration_is_the_same_on_local_and_multiprocess():
