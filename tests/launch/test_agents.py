@@ -49,7 +49,7 @@ def test_each_agent_starts_from_its_named_recipe_at_the_run_budget():
 
     dapg = npg_config("tdrl_dapg")
     assert (dapg.num_demonstrations, dapg.demonstration_noise) == (400, 0.02)
-    assert (dapg.bc_epochs, dapg.init_log_std) == (30, -3.0)
+    assert (dapg.bc_epochs, dapg.init_log_std, dapg.min_log_std) == (30, -4.0, -5.0)
     assert dapg == dataclasses.replace(npg.DART_DAPG, num_trajectories=2, max_episode_steps=20)
     # From scratch, T-DRL keeps the exploring initial std.
     assert npg_config("tdrl").init_log_std == 0.0 and npg_config("tdrl").num_demonstrations == 0

@@ -96,9 +96,10 @@ class NPGConfig:
 PAPER_NPG = NPGConfig()  # The paper's baseline: mjrl's NPG on the sparse reward.
 PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose reward.
 # T-DRL with DART demonstrations: 400 demonstrations with sigma 0.02 (80 k environment
-# steps; the clone improves markedly from 100 to 400, results/runs/*_bc100 and *_bc400),
-# a 30-epoch clone and a small initial policy std (cloning keeps it: at log-std 0 the
-# cloned mean drowns in noise).
+# steps; the clone improves markedly from 100 to 400), a 30-epoch clone, and a policy std
+# below the DART noise with room to shrink (cloning keeps the std; a larger one buries the
+# cloned behaviour in noise, so NPG's batches hold few successes). results/README.md has
+# the runs behind each value.
 DART_DAPG = NPGConfig(num_demonstrations=400, demonstration_noise=0.02, bc_epochs=30,
-                      init_log_std=-3.0)
+                      init_log_std=-4.0, min_log_std=-5.0)
 RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
