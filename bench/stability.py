@@ -16,6 +16,8 @@ the state at the start of the physics substep that diverged in the first such ep
 The last line is one JSON object:
 ``{"divergent_episodes": {task: {pattern: count}}, "episodes_per_pattern": N}``.
 ``--integrator`` overrides the tasks' own integrator (to measure another one).
+``--spin`` instead measures the mechanism: each object alone in zero gravity, given an
+angular velocity and left for 4 s, under each integrator (the largest speed reached).
 """
 
 import json
@@ -44,6 +46,38 @@ _PATTERNS = flags.DEFINE_list("patterns", list(PATTERNS), "Action patterns to te
 _INTEGRATOR = flags.DEFINE_enum(
     "integrator", None, list(INTEGRATORS), "Override the tasks' integrator (default: theirs).")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds every environment and action stream.")
+_SPIN = flags.DEFINE_boolean("spin", False, "Measure free spinning objects instead (see above).")
+SPIN_SPEEDS = (20.0, 50.0, 100.0, 200.0)  # rad/s
+SPIN_STEPS = 2000  # Physics steps: 4 s.
+
+
+def spin_report(task_name: str) -> str:
+    """The highest angular speed a free object reaches from each of ``SPIN_SPEEDS``, per integrator."""
+    env = tasks.load(task_name, seed=0)
+    env.reset()
+    model = env.physics.model.ptr
+    free = int(env.physics.bind(env.task.prop.joint).dofadr)
+    position = int(env.physics.bind(env.task.prop.joint).qposadr)
+    axis = np.random.default_rng(0).normal(size=3)
+    model.opt.gravity[:] = 0.0
+    lines = []
+    for integrator, value in INTEGRATORS.items():
+        model.opt.integrator = value
+        reached = []
+        for speed in SPIN_SPEEDS:
+            data = mujoco.MjData(model)
+            data.qpos[position:position + 3] = (0.0, 0.0, 5.0)  # Far from every other geom.
+            data.qvel[free + 3:free + 6] = speed * axis / np.linalg.norm(axis)
+            peak = speed
+            for _ in range(SPIN_STEPS):
+                mujoco.mj_step(model, data)
+                if any(data.warning[i].number for i in range(len(data.warning))):
+                    peak = np.inf
+                    break
+                peak = max(peak, np.linalg.norm(data.qvel[free + 3:free + 6]))
+            reached.append(f"{speed:.0f} -> {peak:.0f}")
+        lines.append(f"  {integrator:12s} " + ", ".join(reached))
+    return task_name + " (rad/s, start -> highest; inf: diverged)\n" + "\n".join(lines)
 
 
 class _Squeeze:
@@ -139,6 +173,11 @@ def run_chunk(job):
 
 def main(argv):
     del argv
+    if _SPIN.value:
+        logging.set_verbosity(logging.ERROR)
+        for task_name in _TASKS.value:
+            print(spin_report(task_name), flush=True)
+        return
     unknown = sorted(set(_PATTERNS.value) - set(PATTERNS))
     if unknown:
         raise app.UsageError(f"unknown patterns {unknown}; valid patterns: {', '.join(PATTERNS)}")
