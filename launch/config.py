@@ -164,6 +164,11 @@ def load_config(workdir: str) -> tuple[RunConfig, dict]:
         raise FileNotFoundError(f"{path} does not exist: {workdir!r} holds no training run")
     with open(path) as f:
         payload = json.load(f)
+    known = {f.name for f in dataclasses.fields(RunConfig)} - {"npg"}
+    unknown = sorted(set(payload["run"]) - known)
+    if unknown:
+        raise UsageError(f"{path} was written by another version of launch.run: unknown run fields "
+                         f"{unknown} (learner settings now live under 'agent'); rerun it in a new workdir")
     return RunConfig(**payload["run"], npg=npg_config_from_dict(payload["agent"])), payload["agent"]
 
 

@@ -1,6 +1,7 @@
 """The launch modules on their own: checkpoints, metrics files, video, evaluation seeds, Table 1."""
 
 import csv
+import json
 import os
 
 import imageio.v3 as iio
@@ -82,6 +83,21 @@ def test_restore_names_every_damaged_file_when_none_validates(tmp_path, learner)
     with pytest.raises(checkpointing.CheckpointError, match="ckpt_00000000/learner.msgpack"):
         manager.restore_latest(learner)
     assert checkpointing.CheckpointManager(str(tmp_path / "empty")).restore_latest(learner) is None
+
+
+def test_a_config_of_an_older_layout_is_refused_by_name(tmp_path):
+    from launch import config as config_lib
+
+    run = config_lib.RunConfig(task="relocate_apple", agent="tdrl", seed=0, num_iterations=1,
+                               num_episodes=2, horizon=20, reward="pose")
+    config_lib.save_config(str(tmp_path), run)
+    assert config_lib.load_config(str(tmp_path))[0] == run
+    path = tmp_path / config_lib.CONFIG_FILE
+    payload = json.loads(path.read_text())
+    payload["run"]["bc_epochs"] = 30  # Where the learner settings lived before.
+    path.write_text(json.dumps(payload))
+    with pytest.raises(config_lib.UsageError, match=r"unknown run fields \['bc_epochs'\]"):
+        config_lib.load_config(str(tmp_path))
 
 
 def test_metrics_writer_drops_rows_after_the_resumed_iteration(tmp_path):
