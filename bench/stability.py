@@ -11,8 +11,9 @@ Per task, ``--episodes`` episodes of each action pattern:
              they can onto the object they grasp, then carry it.
 An episode diverges when MuJoCo raises a warning (the environment then ends it). For
 each pattern the script prints the count, the earliest step at which one happened, and
-the state at the start of the physics substep that diverged in the first such episode
-(replayed from the saved state): object speeds, the fastest joint, the deepest contacts.
+for that episode the step at which the object's speed ran away (past ``RUNAWAY``) with
+the state just before it (replayed from the saved states): the fastest joint and the
+deepest contacts.
 The last line is one JSON object:
 ``{"divergent_episodes": {task: {pattern: count}}, "episodes_per_pattern": N}``.
 ``--integrator`` overrides the tasks' own integrator (to measure another one).
