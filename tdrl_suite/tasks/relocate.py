@@ -81,6 +81,10 @@ class Relocate(composer.Task):
             "palm_to_object": lambda _: site("_object_site") - site("_palm_site"),
             "palm_to_target": lambda _: site("_target_site") - site("_palm_site"),
             "object_to_target": lambda _: site("_target_site") - site("_object_site"),
+            # The episode has a fixed horizon and the pose reward switches at a fixed step,
+            # so without the elapsed time the task is not Markov; the scripted expert's
+            # phases are timed too, and a clone that cannot see time stalls in them.
+            "time_fraction": lambda _: np.array([self._step_count / self._horizon]),
         }
         observables = {name: observable.Generic(fn) for name, fn in observables.items()}
         for observable_ in observables.values():

@@ -104,7 +104,7 @@ def test_tdrl_iteration_runs_end_to_end(conditioner_factory):
         ENVIRONMENT, config, num_iterations=1, seed=0, conditioner_factory=conditioner_factory
     )
     assert learner.version == 1 and np.isfinite(history[0]["episode_return_mean"])
-    assert learner.get_variables(["policy"])[0]["params"]["hidden_0"]["kernel"].shape[0] == 82 + 22
+    assert learner.get_variables(["policy"])[0]["params"]["hidden_0"]["kernel"].shape[0] == 83 + 22
 
 
 def test_conditioner_rejects_too_few_training_grasps(conditioner_factory):

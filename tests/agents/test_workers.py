@@ -70,7 +70,7 @@ def test_unseedable_environment_is_rebuilt_per_episode_seed():
 def test_episodes_of_tasks_with_a_success_metric_record_it():
     rng = np.random.default_rng(0)
     params = _params(rng)
-    params["params"]["hidden_0"]["kernel"] = rng.normal(size=(82, 8)).astype(np.float32)
+    params["params"]["hidden_0"]["kernel"] = rng.normal(size=(83, 8)).astype(np.float32)
     params["params"]["mean"]["kernel"] = np.zeros((8, 30), np.float32)
     params["params"]["mean"]["bias"] = np.zeros(30, np.float32)
     params["params"]["log_std"] = np.full(30, -3.0, np.float32)

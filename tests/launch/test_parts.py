@@ -156,7 +156,7 @@ def test_evaluation_scores_an_expert_1_and_a_still_hand_0():
     assert [r.success for r in results] == [True] * 4 and all(r.length == 200 for r in results)
     assert evaluation.summarize(results)["success_rate"] == 1.0
     builder = npg.NPGBuilder(npg.NPGConfig(num_trajectories=2, max_episode_steps=200))
-    still = builder.make_learner(builder.make_networks(82, 30), seed=0)  # Near-zero actions.
+    still = builder.make_learner(builder.make_networks(83, 30), seed=0)  # Near-zero actions.
     results, _ = evaluation.PolicyEvaluator(factory)(still.get_variables(["policy"])[0], seeds)
     assert evaluation.summarize(results)["success_rate"] == 0.0
 

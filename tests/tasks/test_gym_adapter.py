@@ -56,7 +56,7 @@ def test_success_is_true_when_the_object_is_held_at_the_target():
 def test_flat_observations_seeding_and_episode_end():
     env = tasks.as_gymnasium(tasks.load("relocate_bottle", horizon=15))
     observation, _ = env.reset(seed=11)
-    assert observation.shape == env.observation_space.shape == (82,)
+    assert observation.shape == env.observation_space.shape == (83,)
     again, _ = env.reset(seed=11)
     np.testing.assert_array_equal(observation, again)
     other, _ = env.reset(seed=12)

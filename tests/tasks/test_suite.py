@@ -54,7 +54,7 @@ def test_full_random_episode_matches_spec(name):
     spec = env.observation_spec()
     assert set(spec) == {"hand_joint_positions", "hand_joint_velocities", "palm_position",
                          "object_position", "object_orientation", "target_position",
-                         "palm_to_object", "palm_to_target", "object_to_target"}
+                         "palm_to_object", "palm_to_target", "object_to_target", "time_fraction"}
     for observation in observations:
         for key, value in observation.items():
             assert value.shape == spec[key].shape, key
@@ -62,6 +62,15 @@ def test_full_random_episode_matches_spec(name):
     assert np.all(np.isfinite(rewards))
     # Dense reward bounds: at most 1 + 30 bonus, at least -0.1 * a few metres - 1.
     assert np.all(np.array(rewards) <= 31.0) and np.all(np.array(rewards) > -3.0)
+
+
+def test_time_fraction_counts_the_episode_from_zero_to_one():
+    env = tasks.load("relocate_apple", seed=0, horizon=20)
+    observations, _, _ = _random_episode(env, seed=0)
+    times = np.array([o["time_fraction"][0] for o in observations])
+    np.testing.assert_allclose(times, np.arange(21) / 20)
+    env.reset()
+    assert env.reset().observation["time_fraction"][0] == 0.0
 
 
 @pytest.mark.parametrize("name", tasks.ALL_TASKS)
