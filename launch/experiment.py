@@ -106,6 +106,8 @@ def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
     remaining = run_config.num_iterations - start
     loop = _TrainingLoop(run_config, setup, factory, workdir, learner, checkpoints, state, log)
     try:
+        if demonstrations is not None and not start and run_config.eval_every:
+            loop.evaluate_clone()
         npg.train(
             factory, setup.npg_config, num_iterations=remaining, seed=run_config.seed,
             backend=run_config.backend, num_workers=run_config.num_actors,
@@ -161,6 +163,15 @@ class _TrainingLoop:
         self._log(metrics.format_log_line(
             dict(row, eval_success_rate=self._state["eval_success_rate"]), c.num_iterations, eta))
         self.last_row = row
+
+    def evaluate_clone(self):
+        """Row 0 of the metrics: the behaviour-cloned policy's evaluation, before any update,
+        so a run's success curve starts from the clone it improves on."""
+        row = dict(iteration=0, total_steps=0, **self._evaluate(0, evaluate=True, film=False))
+        row["wall_seconds"] = time.perf_counter() - self._session_start
+        self.writer.write(row)
+        self._log(f"behaviour clone: eval success {100 * row['eval_success_rate']:.1f}% "
+                  f"return {row['eval_return_mean']:.2f} ({self._config.eval_episodes} episodes)")
 
     def _evaluate(self, iteration: int, evaluate: bool, film: bool) -> dict:
         c = self._config

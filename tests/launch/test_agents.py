@@ -31,7 +31,11 @@ def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_pa
     assert frames.shape == (1 + 20 // 4, 240, 320, 3)
     # The predicted-pose inset (top right) after the first frame: white target ticks.
     assert frames[1:, :video.INSET_MARGIN + video.INSET_HEIGHT, -100:].max() > 200
-    (row,) = metrics.read_metrics(os.path.join(workdir, metrics.METRICS_FILE))
+    clone, row = metrics.read_metrics(os.path.join(workdir, metrics.METRICS_FILE))
+    # Row 0 is the behaviour clone's evaluation, before any update.
+    assert clone["iteration"] == 0 and clone["total_steps"] == 0 and clone["kl"] is None
+    assert clone["eval_success_rate"] == 0.0 and np.isfinite(clone["eval_return_mean"])
+    assert "behaviour clone: eval success" in result.stdout
     assert np.isfinite(row["episode_return_mean"]) and row["eval_success_rate"] == 0.0
 
     evaluated = launch("evaluate", f"--workdir={workdir}", "--episodes=2")
