@@ -41,8 +41,10 @@ class RandomWalk(dm_env.Environment):
         return specs.BoundedArray((1,), np.float64, -1.0, 1.0)
 
 
-def _params(rng):
+def _params(rng, observation_size=1):
     return {"params": {
+        "input_mean": np.zeros(observation_size, np.float32),
+        "input_std": np.ones(observation_size, np.float32),
         "hidden_0": {"kernel": rng.normal(size=(1, 8)).astype(np.float32),
                      "bias": np.zeros(8, np.float32)},
         "mean": {"kernel": rng.normal(size=(8, 1)).astype(np.float32),
@@ -69,7 +71,7 @@ def test_unseedable_environment_is_rebuilt_per_episode_seed():
 
 def test_episodes_of_tasks_with_a_success_metric_record_it():
     rng = np.random.default_rng(0)
-    params = _params(rng)
+    params = _params(rng, observation_size=83)
     params["params"]["hidden_0"]["kernel"] = rng.normal(size=(83, 8)).astype(np.float32)
     params["params"]["mean"]["kernel"] = np.zeros((8, 30), np.float32)
     params["params"]["mean"]["bias"] = np.zeros(30, np.float32)

@@ -16,7 +16,7 @@ from tdrl_suite.agents import core
 def policy_forward(params: dict, observation: np.ndarray):
     """NumPy twin of ``networks.GaussianPolicy``: (mean, log_std) for observations."""
     layers = params["params"]
-    x = observation
+    x = (observation - layers["input_mean"]) / layers["input_std"]
     i = 0
     while f"hidden_{i}" in layers:
         layer = layers[f"hidden_{i}"]

@@ -52,6 +52,7 @@ class NPGBuilder:
                 epochs=c.bc_epochs,
                 batch_size=c.bc_batch_size,
                 learning_rate=c.bc_learning_rate,
+                standardize=c.bc_standardize_inputs,
             )
         return learner
 

@@ -37,6 +37,8 @@ class NPGConfig:
       bc_epochs: behaviour-cloning epochs before RL when given demonstrations (0: none).
       bc_batch_size: behaviour-cloning minibatch size.
       bc_learning_rate: behaviour-cloning Adam learning rate.
+      bc_standardize_inputs: cloning first sets the policy's fixed input standardisation
+        to the demonstration observations' mean and std (False: raw inputs, as mjrl).
     """
 
     num_trajectories: int = 200
@@ -64,6 +66,7 @@ class NPGConfig:
     bc_epochs: int = 5
     bc_batch_size: int = 32
     bc_learning_rate: float = 1e-3
+    bc_standardize_inputs: bool = True
 
     def __post_init__(self):
         positive = (

@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 
 from tdrl_suite.agents import core, workers
@@ -69,6 +70,21 @@ def _clone(policy, params, observations, actions, key, epochs, batch_size, learn
     return cloned, loss_fn(params, observations, actions), loss_fn(cloned, observations, actions)
 
 
+# Floor of the input standard deviations that cloning sets: a feature the expert keeps
+# almost constant (a finger joint it never moves) must not turn the small deviations of
+# the policy's own episodes into huge inputs.
+MIN_INPUT_STD = 1e-2
+
+
+def standardize_inputs(policy_params, observations):
+    """``policy_params`` with ``input_mean`` / ``input_std`` set to the observations' statistics."""
+    observations = np.asarray(observations, np.float64)
+    params = dict(policy_params["params"])
+    params["input_mean"] = jnp.asarray(observations.mean(axis=0), jnp.float32)
+    params["input_std"] = jnp.asarray(np.maximum(observations.std(axis=0), MIN_INPUT_STD), jnp.float32)
+    return {**policy_params, "params": params}
+
+
 def behaviour_cloning(
     networks: networks_lib.NPGNetworks,
     policy_params,
@@ -78,11 +94,19 @@ def behaviour_cloning(
     epochs: int = 5,
     batch_size: int = 32,
     learning_rate: float = 1e-3,
+    standardize: bool = True,
 ):
-    """Fits the policy mean to the demonstrations (MSE, Adam); returns (params, metrics)."""
+    """Fits the policy mean to the demonstrations (MSE, Adam); returns (params, metrics).
+
+    With ``standardize`` the policy's inputs are first standardised by the
+    demonstration observations' mean and std (raw joint velocities are tens of times
+    larger than positions, and time lies in [0, 1]); they stay fixed after that.
+    """
     count = demonstrations.observations.shape[0]
     if count < batch_size:
         raise ValueError(f"{count} demonstration pairs, fewer than one batch of {batch_size}")
+    if standardize:
+        policy_params = standardize_inputs(policy_params, demonstrations.observations)
     cloned, before, after = _clone(
         networks.policy,
         policy_params,

@@ -355,7 +355,7 @@ class NPGLearner(core.Learner):
 
     def behaviour_clone(
         self, demonstrations: core.Demonstrations, *, epochs: int, batch_size: int,
-        learning_rate: float,
+        learning_rate: float, standardize: bool = True,
     ) -> dict:
         """DAPG's initialisation: fits the policy mean to demonstrations before any update."""
         if self._version != 0:
@@ -368,6 +368,7 @@ class NPGLearner(core.Learner):
             epochs=epochs,
             batch_size=batch_size,
             learning_rate=learning_rate,
+            standardize=standardize,
         )
         self._state = self._state._replace(policy_params=policy_params)
         return metrics

@@ -20,7 +20,10 @@ class GaussianPolicy(nn.Module):
     """tanh MLP mean with a state-independent log standard deviation.
 
     Layers are named ``hidden_i`` and ``mean`` so that the actor's NumPy forward
-    pass can read the same parameters.
+    pass can read the same parameters. The inputs are first standardised by
+    ``input_mean`` / ``input_std`` (identity at initialisation; behaviour cloning sets
+    them from the demonstrations). They sit behind a stop-gradient, so neither
+    gradient steps nor NPG's natural gradient (zero Fisher there) ever move them.
     """
 
     hidden_sizes: Sequence[int]
@@ -30,7 +33,10 @@ class GaussianPolicy(nn.Module):
 
     @nn.compact
     def __call__(self, observations):
-        x = observations
+        size = observations.shape[-1]
+        input_mean = self.param("input_mean", nn.initializers.zeros, (size,))
+        input_std = self.param("input_std", nn.initializers.ones, (size,))
+        x = (observations - jax.lax.stop_gradient(input_mean)) / jax.lax.stop_gradient(input_std)
         for i, size in enumerate(self.hidden_sizes):
             x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}")(x))
         # mjrl scales the last layer by 1e-2 so the initial policy is near zero-mean.

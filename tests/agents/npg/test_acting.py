@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tdrl_suite.agents import core, workers
-from tdrl_suite.agents.npg import NPGActorFactory, networks as networks_lib, policy_forward
+from tdrl_suite.agents.npg import NPGActorFactory, dapg, networks as networks_lib, policy_forward
 
 
 def _policy_variables(observation_size, action_size, seed=0):
@@ -17,6 +17,8 @@ def _policy_variables(observation_size, action_size, seed=0):
 def random_policy_params(observation_size, action_size, rng, hidden=(64, 64)):
     """NumPy parameters in GaussianPolicy's layout, without compiling a JAX init."""
     layers, sizes = {}, (observation_size,) + hidden
+    layers["input_mean"] = rng.normal(0, 1, observation_size).astype(np.float32)
+    layers["input_std"] = rng.uniform(0.5, 2.0, observation_size).astype(np.float32)
     for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
         layers[f"hidden_{i}"] = {
             "kernel": rng.normal(0, fan_in**-0.5, (fan_in, fan_out)).astype(np.float32),
@@ -33,6 +35,9 @@ def random_policy_params(observation_size, action_size, rng, hidden=(64, 64)):
 def test_numpy_forward_matches_flax():
     nets, params = _policy_variables(5, 3)
     observations = np.random.default_rng(0).normal(size=(4, 5)).astype(np.float32)
+    # A non-identity input standardisation, as cloning sets it.
+    params = dapg.standardize_inputs(params, 3.0 + 2.0 * observations)
+    assert not np.allclose(params["params"]["input_std"], 1.0)
     mean, log_std = nets.policy.apply(params, observations)
     numpy_params = jax.tree.map(np.asarray, params)
     numpy_mean, numpy_log_std = policy_forward(numpy_params, observations)
