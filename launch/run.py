@@ -1,6 +1,6 @@
 """Trains an agent on a task, with checkpoints, metrics, evaluations and videos.
 
-    python -m launch.run --task=relocate_camera                 # T-DRL, quick preset, ./runs/...
+    python -m launch.run --task=relocate_camera                 # T-DRL + demonstrations, quick preset
     python -m launch.run --task=dmc:cartpole-balance --num_iterations=50
     python -m launch.run --task=relocate_bottle --agent=npg --preset=paper --backend=ray --num_actors=16
     python -m launch.run --task=relocate_apple --agent=tdrl_dapg --config.normalized_step_size=0.02
@@ -28,7 +28,7 @@ _TASK = flags.DEFINE_string(
     "task", None,
     "A Relocate task (relocate_<object>) or a dm_control suite task as dmc:<domain>-<task>.")
 _AGENT = flags.DEFINE_string(
-    "agent", None, f"One of {', '.join(config_lib.AGENTS)}; default: tdrl for Relocate tasks, "
+    "agent", None, f"One of {', '.join(config_lib.AGENTS)}; default: tdrl_dapg for Relocate tasks, "
     "npg for dm_control tasks.")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
 _PRESET = flags.DEFINE_string(
@@ -130,7 +130,7 @@ def run_config_from_flags() -> config_lib.RunConfig:
     values = {name: preset[name] if holder.value is None else holder.value
               for name, holder in _PRESET_FLAGS.items()}
     is_dmc = _TASK.value.startswith(config_lib.DMC_PREFIX)
-    agent = _AGENT.value or ("npg" if is_dmc else "tdrl")
+    agent = _AGENT.value or ("npg" if is_dmc else "tdrl_dapg")
     if agent not in config_lib.AGENTS:
         raise config_lib.UsageError(f"unknown agent {agent!r}; valid agents: {', '.join(config_lib.AGENTS)}")
     reward = _REWARD.value
