@@ -94,3 +94,65 @@ def test_config_rejects_bad_values():
         NPGConfig(discount=1.5)
     with pytest.raises(ValueError, match="num_trajectories"):
         NPGConfig(num_trajectories=0)
+
+
+def test_update_is_the_natural_gradient_step_of_an_explicit_fisher_in_float64():
+    """The learner's step equals sqrt(delta / g'x) x with x = (F + damping I)^-1 g, where g
+    (the importance-weighted surrogate's gradient on whitened GAE advantages) and the
+    mean-KL Fisher F are built here explicitly, in float64, for a tiny network. A plain
+    gradient, unwhitened advantages or a wrong Fisher would each miss it."""
+    import jax.numpy as jnp
+
+    from tdrl_suite.agents.npg import networks as networks_lib
+    from tdrl_suite.agents.npg.natural_gradient import generalized_advantages
+
+    config = NPGConfig(max_episode_steps=20, policy_hidden_sizes=(5,), value_hidden_sizes=(5,),
+                       fvp_damping=1e-2, cg_iterations=200, cg_residual_tolerance=1e-30,
+                       normalized_step_size=1e-3, init_log_std=-0.5)
+    builder = NPGBuilder(config)
+    networks = builder.make_networks(4, 2)
+    learner = builder.make_learner(networks, seed=0)
+    policy_params, value_params = learner.get_variables(["policy", "value"])
+    batch = random_batch(learner, np.random.default_rng(1))
+    metrics = learner.step(batch)
+    assert metrics["policy_accepted"] and metrics["surrogate_gain"] > 0
+
+    with jax.enable_x64():
+        to64 = lambda tree: jax.tree.map(lambda x: jnp.asarray(x, jnp.float64), tree)  # noqa: E731
+        flat, unravel = ravel_pytree(to64(policy_params))
+        observations = jnp.asarray(batch.observations, jnp.float64)
+        mask = jnp.asarray(batch.mask, jnp.float64)
+        values = networks.value.apply(to64(value_params), networks_lib.value_features(
+            observations, config.max_episode_steps, config.observation_clip))
+        advantages = generalized_advantages(jnp.asarray(batch.rewards, jnp.float64), values, mask,
+                                            jnp.asarray(batch.terminated, jnp.float64),
+                                            config.discount, config.gae_lambda)
+        total = mask.sum()
+        mean = (mask * advantages).sum() / total
+        std = jnp.sqrt((mask * (advantages - mean) ** 2).sum() / total)
+        advantages = (mask * (advantages - mean) / (std + 1e-6)).reshape(-1)
+        states = observations[:, :-1].reshape(-1, 4)
+        actions = jnp.asarray(batch.actions, jnp.float64).reshape(-1, 2)
+        weights = mask.reshape(-1)
+
+        def log_prob(theta):
+            action_mean, log_std = networks.policy.apply(unravel(theta), states)
+            return networks_lib.gaussian_log_prob(action_mean, log_std, actions)
+
+        # d/dtheta of sum w * exp(log pi - log pi_old) * A at theta_old is sum w * A * dlog pi.
+        gradient = jax.grad(lambda theta: jnp.sum(weights * advantages * log_prob(theta)))(flat) / total
+        # The Fisher of the mean KL: per step, J_mu' diag(1/sigma^2) J_mu + 2 J_s' J_s.
+        mean_jacobian = jax.jacfwd(lambda theta: networks.policy.apply(unravel(theta), states)[0])(flat)
+        log_std_jacobian = jax.jacfwd(lambda theta: networks.policy.apply(unravel(theta), states)[1])(flat)
+        inverse_variance = jnp.exp(-2 * unravel(flat)["params"]["log_std"])
+        fisher = (jnp.einsum("n,nap,a,naq->pq", weights, mean_jacobian, inverse_variance, mean_jacobian)
+                  + 2 * total * log_std_jacobian.T @ log_std_jacobian) / total
+        direction = jnp.linalg.solve(fisher + config.fvp_damping * jnp.eye(len(flat)), gradient)
+        expected = np.sqrt(config.normalized_step_size / (gradient @ direction)) * direction
+
+        step = ravel_pytree(learner.get_variables(["policy"])[0])[0] - ravel_pytree(policy_params)[0]
+        # Measured: equal to 5e-7 of the largest component (the learner works in float32).
+        np.testing.assert_allclose(np.asarray(step), np.asarray(expected), rtol=0, atol=1e-4 * np.abs(expected).max())
+        # Not the plain gradient: its direction differs from the natural one here.
+        cosine = float(gradient @ direction / (jnp.linalg.norm(gradient) * jnp.linalg.norm(direction)))
+        assert cosine < 0.95, cosine  # Measured: 0.43.
