@@ -26,6 +26,9 @@ class NPGConfig:
       value_batch_size: minibatch size of the value fit.
       value_epochs: passes over the batch in the value fit.
       observation_clip: value-function inputs are clipped to +-observation_clip.
+      scale_value_targets: before each value fit, the value MLP's output layer is
+        re-expressed in units of the batch's return RMS, predictions unchanged (False:
+        raw returns, as mjrl).
       num_demonstrations: scripted demonstration episodes recorded for DAPG (0: none;
         hand_dapg: 25).
       demonstration_noise: DART: standard deviation of the Gaussian noise on the actions
@@ -59,6 +62,7 @@ class NPGConfig:
     value_batch_size: int = 64
     value_epochs: int = 2
     observation_clip: float = 10.0
+    scale_value_targets: bool = True
     num_demonstrations: int = 0
     demonstration_noise: float = 0.0
     demo_weight_initial: float = 0.1

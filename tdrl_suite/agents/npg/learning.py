@@ -71,6 +71,19 @@ class UpdateConfig:
     value_batch_size: int
     value_epochs: int
     observation_clip: float
+    scale_value_targets: bool
+
+
+def rescale_value_output(value_params, targets, weights):
+    """``value_params`` with ``return_scale`` set to the RMS of the weighted ``targets`` and
+    the output layer divided by the change, so every prediction stays the same (the
+    scale-only form of PopArt, van Hasselt et al. 2016); unchanged if the targets are all 0."""
+    rms = jnp.sqrt(jnp.sum(weights * targets**2) / jnp.maximum(jnp.sum(weights), 1.0))
+    params = value_params["params"]
+    old = params["return_scale"]
+    new = jnp.where(rms > 1e-8, rms, old)
+    head = jax.tree.map(lambda x: x * (old / new), params["value"])
+    return {**value_params, "params": {**params, "value": head, "return_scale": new}}
 
 
 def make_update(
@@ -223,8 +236,11 @@ def make_update(
             max_kl,
         )
         targets = discounted_returns(rewards, mask, c.discount)
+        value_params = state.value_params
+        if c.scale_value_targets:
+            value_params = rescale_value_output(value_params, targets, mask)
         value_params, value_opt_state, value_metrics = value_fit(
-            state.value_params,
+            value_params,
             state.value_opt_state,
             features[:, :-1].reshape(-1, features.shape[-1]),
             targets.reshape(-1),

@@ -52,7 +52,13 @@ class GaussianPolicy(nn.Module):
 
 
 class ValueNetwork(nn.Module):
-    """tanh MLP from value features (observation and time) to a scalar value."""
+    """tanh MLP from value features (observation and time) to a scalar value.
+
+    The output layer predicts the value in units of ``return_scale`` (1 at
+    initialisation; the learner sets it to the returns' scale, see
+    ``learning.rescale_value_output``), which sits behind a stop-gradient: returns of
+    hundreds would otherwise take the output layer thousands of Adam steps to reach.
+    """
 
     hidden_sizes: Sequence[int]
 
@@ -61,7 +67,8 @@ class ValueNetwork(nn.Module):
         x = features
         for i, size in enumerate(self.hidden_sizes):
             x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}")(x))
-        return nn.Dense(1, name="value")(x)[..., 0]
+        scale = self.param("return_scale", nn.initializers.ones, ())
+        return nn.Dense(1, name="value")(x)[..., 0] * jax.lax.stop_gradient(scale)
 
 
 class NPGNetworks(NamedTuple):

@@ -156,3 +156,41 @@ def test_update_is_the_natural_gradient_step_of_an_explicit_fisher_in_float64():
         # Not the plain gradient: its direction differs from the natural one here.
         cosine = float(gradient @ direction / (jnp.linalg.norm(gradient) * jnp.linalg.norm(direction)))
         assert cosine < 0.95, cosine  # Measured: 0.43.
+
+
+def test_rescaling_the_value_output_keeps_its_predictions_and_sets_the_return_scale():
+    from tdrl_suite.agents.npg import learning, networks as networks_lib
+
+    learner = _learner()
+    (value_params,) = learner.get_variables(["value"])
+    value = learner._networks.value  # pylint: disable=protected-access
+    features = np.random.default_rng(0).normal(size=(50, networks_lib.value_feature_size(4)))
+    targets = np.random.default_rng(1).normal(300.0, 50.0, size=50)
+    weights = np.ones(50)
+    rescaled = learning.rescale_value_output(value_params, targets, weights)
+    np.testing.assert_allclose(value.apply(rescaled, features), value.apply(value_params, features),
+                               rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(rescaled["params"]["return_scale"], np.sqrt(np.mean(targets**2)), rtol=1e-5)
+    unchanged = learning.rescale_value_output(value_params, np.zeros(50), weights)
+    assert unchanged["params"]["return_scale"] == value_params["params"]["return_scale"]
+
+
+@pytest.mark.parametrize("reward_scale", [1.0, 300.0])
+def test_value_fit_with_scaled_targets_learns_returns_of_any_scale(reward_scale):
+    """Returns of hundreds (the Relocate tasks') are fitted as fast, relative to their size,
+    as returns of one: without the scaling the output layer is far from them after 5 updates."""
+    losses = {}
+    for scaled in (True, False):
+        learner = _learner(scale_value_targets=scaled, normalized_step_size=1e-6, value_epochs=100)
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            batch = random_batch(learner, rng, version=learner.version)
+            # A constant reward: returns-to-go reward_scale * (steps left), a function of t.
+            batch = batch._replace(rewards=reward_scale * np.ones_like(batch.rewards) * batch.mask)
+            metrics = learner.step(batch)
+        losses[scaled] = metrics["value_loss_after"] / reward_scale**2
+    # Measured (loss / reward_scale^2): scale 1: 6.8 scaled, 11.1 raw; scale 300: 7.5, 97.
+    if reward_scale > 1:
+        assert losses[True] < 0.2 * losses[False], losses
+    else:
+        assert losses[True] < 1.5 * losses[False], losses
