@@ -163,8 +163,13 @@ def main(argv):
     try:
         run_config = run_config_from_flags()
         workdir = _WORKDIR.value or config_lib.default_workdir(run_config)
-        experiment.run(run_config, workdir, overwrite=_OVERWRITE.value,
-                       log=lambda line: print(line, flush=True))
+        last = experiment.run(run_config, workdir, overwrite=_OVERWRITE.value,
+                              log=lambda line: print(line, flush=True))
+        if last.get("eval_success_rate") is not None:
+            print(f"{workdir}: eval success {100 * last['eval_success_rate']:.1f}% over "
+                  f"{run_config.eval_episodes} held-out episodes after iteration {int(last['iteration'])} "
+                  f"({int(last['total_steps'])} training steps); for the paper's protocol: "
+                  f"python -m launch.evaluate --workdir={workdir} --episodes=100", flush=True)
     except (config_lib.UsageError, checkpointing.CheckpointError) as error:
         print(f"launch.run: error: {error}", file=sys.stderr)
         sys.exit(2)

@@ -36,6 +36,7 @@ def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_pa
     assert clone["iteration"] == 0 and clone["total_steps"] == 0 and clone["kl"] is None
     assert clone["eval_success_rate"] == 0.0 and np.isfinite(clone["eval_return_mean"])
     assert "behaviour clone: eval success" in result.stdout
+    assert "eval success 0.0% over 1 held-out episodes after iteration 1" in result.stdout.splitlines()[-1]
     assert np.isfinite(row["episode_return_mean"]) and row["eval_success_rate"] == 0.0
 
     evaluated = launch("evaluate", f"--workdir={workdir}", "--episodes=2")
