@@ -66,25 +66,29 @@ def test_config_flags_reach_every_field_are_recorded_and_misspellings_are_refuse
     from tdrl_suite.agents import npg
 
     helpfull = launch("run", "--helpfull").stdout
-    assert set(re.findall(r"--config\.(\w+):", helpfull)) == {f.name for f in dataclasses.fields(npg.NPGConfig)}
+    # Boolean fields are listed as --[no]config.<field>.
+    assert set(re.findall(r"--(?:\[no\])?config\.(\w+):", helpfull)) == {
+        f.name for f in dataclasses.fields(npg.NPGConfig)}
     workdir = str(tmp_path / "run")
     result = launch("run", "--task=dmc:cartpole-balance", "--num_iterations=1", "--num_episodes=2",
                     "--horizon=20", "--eval_every=0", "--video_every=0",
                     "--config.normalized_step_size=0.02", "--config.policy_hidden_sizes=16,8",
-                    "--config.demo_weight_decay=0.5", f"--workdir={workdir}")
+                    "--config.demo_weight_decay=0.5", "--noconfig.scale_value_targets",
+                    f"--workdir={workdir}")
     assert result.returncode == 0, result.stderr[-3000:]
     run_config, agent_config = config_lib.load_config(workdir)
     assert agent_config["normalized_step_size"] == 0.02 and agent_config["policy_hidden_sizes"] == [16, 8]
     assert run_config.npg.policy_hidden_sizes == (16, 8) and run_config.npg.num_trajectories == 2
     assert run_config.npg == dataclasses.replace(
         npg.PAPER_NPG, num_trajectories=2, max_episode_steps=20, normalized_step_size=0.02,
-        policy_hidden_sizes=(16, 8), demo_weight_decay=0.5)
+        policy_hidden_sizes=(16, 8), demo_weight_decay=0.5, scale_value_targets=False)
     # A flagfile reaches the same fields; a setting that differs from the saved run is refused.
     flagfile = tmp_path / "flags.txt"
     flagfile.write_text("--config.normalized_step_size=0.03\n")
     refused = launch("run", "--task=dmc:cartpole-balance", "--num_iterations=1", "--num_episodes=2",
                      "--horizon=20", f"--flagfile={flagfile}", "--config.policy_hidden_sizes=16,8",
-                     "--config.demo_weight_decay=0.5", f"--workdir={workdir}")
+                     "--config.demo_weight_decay=0.5", "--noconfig.scale_value_targets",
+                     f"--workdir={workdir}")
     assert refused.returncode == 2 and "agent.normalized_step_size: 0.02 -> 0.03" in refused.stderr
     misspelt = launch("run", "--task=dmc:cartpole-balance", "--config.normalised_step_size=0.1")
     assert misspelt.returncode == 2

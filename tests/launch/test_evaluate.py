@@ -1,5 +1,6 @@
 """launch.evaluate on a real run: eval.json as the last line, held-out seeds, per-episode CSV, MP4."""
 
+import pytest
 import csv
 import json
 import os
@@ -43,6 +44,7 @@ def test_evaluate_rejects_a_directory_without_a_run(tmp_path):
     assert "holds no run" in result.stderr
 
 
+@pytest.mark.slow  # About 15 s.
 def test_evaluate_falls_back_past_a_truncated_newest_checkpoint_and_fails_cleanly_without_one(
         tiny_run, tmp_path):
     workdir = str(tmp_path / "run")

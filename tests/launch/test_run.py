@@ -198,6 +198,7 @@ DAPG_ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--config.num_demonst
              "--video_every=0"]
 
 
+@pytest.mark.slow  # About 50 s: three DAPG runs.
 def test_tdrl_dapg_resumes_with_its_recorded_demonstrations_and_matches_an_uninterrupted_run(tmp_path):
     resumed, reference = str(tmp_path / "resumed"), str(tmp_path / "reference")
     first = launch("run", *DAPG_ARGS, "--num_iterations=1", f"--workdir={resumed}")
@@ -221,6 +222,7 @@ def test_tdrl_dapg_resumes_with_its_recorded_demonstrations_and_matches_an_unint
                                    rtol=1e-5, err_msg=name)
 
 
+@pytest.mark.slow  # About 35 s: starts a Ray cluster.
 def test_the_console_shows_the_run_and_the_plumbing_only_with_verbosity(tmp_path):
     args = ["--task=dmc:cartpole-balance", "--num_iterations=1", "--num_episodes=2", "--horizon=20",
             "--eval_every=0", "--video_every=0"]

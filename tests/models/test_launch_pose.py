@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tdrl_suite.models import PosePrior
 from tdrl_suite.tasks.joints import FINGER_JOINTS
@@ -23,6 +24,7 @@ def _run(module, *args):
     return completed
 
 
+@pytest.mark.slow  # About 22 s: trains the pose transformer.
 def test_train_then_eval(tmp_path):
     checkpoint = tmp_path / "pose.msgpack"
     trained = _run("launch.train_pose", f"--tuples={TUPLES}", f"--output={checkpoint}",

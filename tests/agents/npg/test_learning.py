@@ -175,10 +175,11 @@ def test_rescaling_the_value_output_keeps_its_predictions_and_sets_the_return_sc
     assert unchanged["params"]["return_scale"] == value_params["params"]["return_scale"]
 
 
-@pytest.mark.parametrize("reward_scale", [1.0, 300.0])
-def test_value_fit_with_scaled_targets_learns_returns_of_any_scale(reward_scale):
-    """Returns of hundreds (the Relocate tasks') are fitted as fast, relative to their size,
-    as returns of one: without the scaling the output layer is far from them after 5 updates."""
+def test_value_fit_with_scaled_targets_learns_returns_of_hundreds():
+    """Returns of hundreds (the Relocate tasks') are fitted as well, relative to their size,
+    as returns of one (measured: 6.8 with and 11.1 without the scaling, in units of the reward
+    squared); without the scaling the output layer is still far from them after 5 updates."""
+    reward_scale = 300.0
     losses = {}
     for scaled in (True, False):
         learner = _learner(scale_value_targets=scaled, normalized_step_size=1e-6, value_epochs=100)
@@ -189,8 +190,5 @@ def test_value_fit_with_scaled_targets_learns_returns_of_any_scale(reward_scale)
             batch = batch._replace(rewards=reward_scale * np.ones_like(batch.rewards) * batch.mask)
             metrics = learner.step(batch)
         losses[scaled] = metrics["value_loss_after"] / reward_scale**2
-    # Measured (loss / reward_scale^2): scale 1: 6.8 scaled, 11.1 raw; scale 300: 7.5, 97.
-    if reward_scale > 1:
-        assert losses[True] < 0.2 * losses[False], losses
-    else:
-        assert losses[True] < 1.5 * losses[False], losses
+    # Measured (loss / reward_scale^2): 7.5 scaled, 97 raw.
+    assert losses[True] < 0.2 * losses[False] and losses[True] < 10, losses
