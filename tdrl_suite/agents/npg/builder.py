@@ -53,6 +53,7 @@ class NPGBuilder:
                 batch_size=c.bc_batch_size,
                 learning_rate=c.bc_learning_rate,
                 standardize=c.bc_standardize_inputs,
+                input_std_floor=c.bc_input_std_floor,
             )
         return learner
 

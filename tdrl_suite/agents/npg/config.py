@@ -42,6 +42,7 @@ class NPGConfig:
       bc_learning_rate: behaviour-cloning Adam learning rate.
       bc_standardize_inputs: cloning first sets the policy's fixed input standardisation
         to the demonstration observations' mean and std (False: raw inputs, as mjrl).
+      bc_input_std_floor: lower bound of that std, in the observation's own units.
     """
 
     num_trajectories: int = 200
@@ -71,13 +72,14 @@ class NPGConfig:
     bc_batch_size: int = 32
     bc_learning_rate: float = 1e-3
     bc_standardize_inputs: bool = True
+    bc_input_std_floor: float = 1e-2
 
     def __post_init__(self):
         positive = (
             "num_trajectories", "max_episode_steps", "normalized_step_size",
             "cg_iterations", "max_kl_factor", "value_learning_rate",
             "value_batch_size", "value_epochs", "observation_clip", "bc_batch_size",
-            "bc_learning_rate",
+            "bc_learning_rate", "bc_input_std_floor",
         )
         for name in positive:
             if not getattr(self, name) > 0:

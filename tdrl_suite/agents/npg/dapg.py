@@ -70,18 +70,19 @@ def _clone(policy, params, observations, actions, key, epochs, batch_size, learn
     return cloned, loss_fn(params, observations, actions), loss_fn(cloned, observations, actions)
 
 
-# Floor of the input standard deviations that cloning sets: a feature the expert keeps
-# almost constant (a finger joint it never moves) must not turn the small deviations of
-# the policy's own episodes into huge inputs.
-MIN_INPUT_STD = 1e-2
+def standardize_inputs(policy_params, observations, std_floor: float = 1e-2):
+    """``policy_params`` with ``input_mean`` / ``input_std`` set to the observations' statistics.
 
-
-def standardize_inputs(policy_params, observations):
-    """``policy_params`` with ``input_mean`` / ``input_std`` set to the observations' statistics."""
+    ``std_floor`` bounds the std from below: a feature the expert keeps almost constant
+    (a finger joint it never moves, the pose prior's output) must not turn the small
+    deviations of the policy's own episodes into huge inputs.
+    """
+    if not std_floor > 0:
+        raise ValueError(f"std_floor must be positive, got {std_floor}")
     observations = np.asarray(observations, np.float64)
     params = dict(policy_params["params"])
     params["input_mean"] = jnp.asarray(observations.mean(axis=0), jnp.float32)
-    params["input_std"] = jnp.asarray(np.maximum(observations.std(axis=0), MIN_INPUT_STD), jnp.float32)
+    params["input_std"] = jnp.asarray(np.maximum(observations.std(axis=0), std_floor), jnp.float32)
     return {**policy_params, "params": params}
 
 
@@ -95,18 +96,21 @@ def behaviour_cloning(
     batch_size: int = 32,
     learning_rate: float = 1e-3,
     standardize: bool = True,
+    input_std_floor: float = 1e-2,
 ):
     """Fits the policy mean to the demonstrations (MSE, Adam); returns (params, metrics).
 
     With ``standardize`` the policy's inputs are first standardised by the
     demonstration observations' mean and std (raw joint velocities are tens of times
     larger than positions, and time lies in [0, 1]); they stay fixed after that.
+    ``input_std_floor``: see `standardize_inputs`.
     """
     count = demonstrations.observations.shape[0]
     if count < batch_size:
         raise ValueError(f"{count} demonstration pairs, fewer than one batch of {batch_size}")
     if standardize:
-        policy_params = standardize_inputs(policy_params, demonstrations.observations)
+        policy_params = standardize_inputs(policy_params, demonstrations.observations,
+                                           input_std_floor)
     cloned, before, after = _clone(
         networks.policy,
         policy_params,
