@@ -54,6 +54,7 @@ class NPGBuilder:
                 learning_rate=c.bc_learning_rate,
                 standardize=c.bc_standardize_inputs,
                 input_std_floor=c.bc_input_std_floor,
+                cosine_decay=c.bc_cosine_decay,
             )
         return learner
 

@@ -43,6 +43,8 @@ class NPGConfig:
       bc_standardize_inputs: cloning first sets the policy's fixed input standardisation
         to the demonstration observations' mean and std (False: raw inputs, as mjrl).
       bc_input_std_floor: lower bound of that std, in the observation's own units.
+      bc_cosine_decay: the cloning learning rate decays to 0 by a cosine over the
+        epochs (False: constant, as hand_dapg).
     """
 
     num_trajectories: int = 200
@@ -73,6 +75,7 @@ class NPGConfig:
     bc_learning_rate: float = 1e-3
     bc_standardize_inputs: bool = True
     bc_input_std_floor: float = 1e-2
+    bc_cosine_decay: bool = False
 
     def __post_init__(self):
         positive = (

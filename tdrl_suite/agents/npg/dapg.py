@@ -44,10 +44,13 @@ def record_demonstrations(
     return core.Demonstrations.from_trajectories(trajectories), trajectories
 
 
-@functools.partial(jax.jit, static_argnums=(0, 5, 6, 7))
-def _clone(policy, params, observations, actions, key, epochs, batch_size, learning_rate):
-    optimizer = optax.adam(learning_rate)
+@functools.partial(jax.jit, static_argnums=(0, 5, 6, 7, 8))
+def _clone(policy, params, observations, actions, key, epochs, batch_size, learning_rate,
+           cosine_decay):
     num_batches = observations.shape[0] // batch_size
+    if cosine_decay:
+        learning_rate = optax.cosine_decay_schedule(learning_rate, epochs * num_batches)
+    optimizer = optax.adam(learning_rate)
 
     def loss_fn(params, x, y):
         mean, _ = policy.apply(params, x)
@@ -97,13 +100,15 @@ def behaviour_cloning(
     learning_rate: float = 1e-3,
     standardize: bool = True,
     input_std_floor: float = 1e-2,
+    cosine_decay: bool = False,
 ):
     """Fits the policy mean to the demonstrations (MSE, Adam); returns (params, metrics).
 
     With ``standardize`` the policy's inputs are first standardised by the
     demonstration observations' mean and std (raw joint velocities are tens of times
     larger than positions, and time lies in [0, 1]); they stay fixed after that.
-    ``input_std_floor``: see `standardize_inputs`.
+    ``input_std_floor``: see `standardize_inputs`. ``cosine_decay`` anneals the learning
+    rate to 0 over the epochs (a constant rate leaves the fit at the minibatch noise).
     """
     count = demonstrations.observations.shape[0]
     if count < batch_size:
@@ -120,5 +125,6 @@ def behaviour_cloning(
         epochs,
         batch_size,
         learning_rate,
+        cosine_decay,
     )
     return cloned, {"bc_loss_before": float(before), "bc_loss_after": float(after)}

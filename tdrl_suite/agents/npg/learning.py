@@ -372,6 +372,7 @@ class NPGLearner(core.Learner):
     def behaviour_clone(
         self, demonstrations: core.Demonstrations, *, epochs: int, batch_size: int,
         learning_rate: float, standardize: bool = True, input_std_floor: float = 1e-2,
+        cosine_decay: bool = False,
     ) -> dict:
         """DAPG's initialisation: fits the policy mean to demonstrations before any update."""
         if self._version != 0:
@@ -386,6 +387,7 @@ class NPGLearner(core.Learner):
             learning_rate=learning_rate,
             standardize=standardize,
             input_std_floor=input_std_floor,
+            cosine_decay=cosine_decay,
         )
         self._state = self._state._replace(policy_params=policy_params)
         return metrics
