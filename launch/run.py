@@ -4,6 +4,7 @@
     python -m launch.run --task=dmc:cartpole-balance --num_iterations=50
     python -m launch.run --task=relocate_bottle --agent=npg --preset=paper --backend=ray --num_actors=16
     python -m launch.run --task=relocate_apple --agent=tdrl_dapg --config.normalized_step_size=0.02
+    python -m launch.run --task=dmc:cartpole-swingup --env_steps=300000 --horizon=1000
 
 Re-running the same command resumes from the newest checkpoint in the workdir.
 Flags left unset take the preset's value (``launch.config.PRESET_VALUES``); the learner
@@ -41,6 +42,10 @@ _BACKEND = flags.DEFINE_string("backend", "local", f"One of {', '.join(config_li
 _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (default: start one).")
 _WORKDIR = flags.DEFINE_string(
     "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
+_ENV_STEPS = flags.DEFINE_integer(
+    "env_steps", None, "Budget in environment steps, demonstration recording included: "
+    "sets --num_iterations to the most iterations of --num_episodes x --horizon that fit "
+    "(give one of the two).")
 _OVERWRITE = flags.DEFINE_boolean(
     "overwrite", False, "Replace a run with a different config in --workdir.")
 
@@ -116,6 +121,16 @@ def parse_flags(argv: list[str]) -> list[str]:
         sys.exit(2)
 
 
+def iterations_within(env_steps: int, batch_steps: int, demonstration_steps: int) -> int:
+    """The most iterations of ``batch_steps`` that fit in ``env_steps`` after the demonstrations."""
+    iterations = (env_steps - demonstration_steps) // batch_steps
+    if iterations < 1:
+        raise config_lib.UsageError(
+            f"--env_steps={env_steps} leaves no iteration: the demonstrations take "
+            f"{demonstration_steps} steps and one iteration {batch_steps}")
+    return iterations
+
+
 def run_config_from_flags() -> config_lib.RunConfig:
     """The run's config: flags as given, the preset's values for those left unset."""
     if _TASK.value is None:
@@ -145,6 +160,14 @@ def run_config_from_flags() -> config_lib.RunConfig:
                     f"--{flag}={_PRESET_FLAGS[flag].value} and --{CONFIG_PREFIX}{field}="
                     f"{overrides[field]} disagree; give one")
             values[flag] = overrides[field]
+    if _ENV_STEPS.value is not None:
+        if _PRESET_FLAGS["num_iterations"].value is not None:
+            raise config_lib.UsageError("--env_steps and --num_iterations both set the budget; give one")
+        demonstrations = overrides.get(
+            "num_demonstrations", npg_config_lib.RECIPES[agent].num_demonstrations)
+        values["num_iterations"] = iterations_within(
+            _ENV_STEPS.value, values["num_episodes"] * values["horizon"],
+            demonstrations * values["horizon"])
     recipe_run = config_lib.RunConfig(  # Checks the run's own flags; npg: the agent's recipe.
         task=_TASK.value, agent=agent, seed=_SEED.value, reward=reward,
         num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,

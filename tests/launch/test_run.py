@@ -92,7 +92,8 @@ def test_a_finished_run_whose_newest_checkpoint_is_corrupt_resumes_from_the_one_
     assert [row["iteration"] for row in _rows(workdir)] == [1, 2]
 
 
-DMC_ARGS = ["--task=dmc:cartpole-balance", "--agent=npg", "--num_iterations=12", "--num_episodes=4",
+# --env_steps=2450 buys the 12 whole iterations of 4 x 50 steps that fit.
+DMC_ARGS = ["--task=dmc:cartpole-balance", "--agent=npg", "--env_steps=2450", "--num_episodes=4",
             "--horizon=50", "--checkpoint_every=2", "--eval_every=0", "--video_every=0"]
 
 
@@ -163,6 +164,10 @@ BAD_FLAGS = [
      "--num_episodes=8 and --config.num_trajectories=16 disagree"),
     (["--task=relocate_camera", "--num_episodes=-4"], "--num_episodes must be at least 1, got -4"),
     (["--task=relocate_camera", "--num_iterations=0"], "--num_iterations must be at least 1, got 0"),
+    (["--task=relocate_camera", "--env_steps=9000", "--num_iterations=3"],
+     "--env_steps and --num_iterations both set the budget; give one"),
+    (["--task=relocate_camera", "--env_steps=50000"],
+     "--env_steps=50000 leaves no iteration: the demonstrations take"),
     (["--task=relocate_camera", "--horizon=-1"], "--horizon must be at least 1, got -1"),
     (["--task=relocate_camera", "--seed=-3"], "--seed must not be negative, got -3"),
     (["--task=relocate_camera", "--eval_episodes=-1"], "--eval_episodes must not be negative"),
