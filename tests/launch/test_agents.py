@@ -53,7 +53,8 @@ def test_each_agent_starts_from_its_named_recipe_at_the_run_budget():
             reward="pose", **kwargs).npg
 
     dapg = npg_config("tdrl_dapg")
-    assert (dapg.num_demonstrations, dapg.demonstration_noise) == (400, 0.02)
+    assert (dapg.num_demonstrations, dapg.demonstration_noise) == (1000, 0.02)
+    assert dapg.policy_hidden_sizes == (256, 256) and dapg.bc_cosine_decay
     assert (dapg.bc_epochs, dapg.init_log_std, dapg.min_log_std) == (30, -4.0, -5.0)
     assert dapg == dataclasses.replace(npg.DART_DAPG, num_trajectories=2, max_episode_steps=20)
     # From scratch, T-DRL keeps the exploring initial std.

@@ -107,11 +107,15 @@ class NPGConfig:
 # The measured effect of each recipe's values is recorded in results/ and launch/README.md.
 PAPER_NPG = NPGConfig()  # The paper's baseline: mjrl's NPG on the sparse reward.
 PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose reward.
-# T-DRL with DART demonstrations: 400 demonstrations with sigma 0.02 (80 k environment
-# steps; the clone improves markedly from 100 to 400), a 30-epoch clone, and a policy std
-# below the DART noise with room to shrink (cloning keeps the std; a larger one buries the
-# cloned behaviour in noise, so NPG's batches hold few successes). results/README.md has
-# the runs behind each value.
-DART_DAPG = NPGConfig(num_demonstrations=400, demonstration_noise=0.02, bc_epochs=30,
-                      init_log_std=-4.0, min_log_std=-5.0)
+# T-DRL with DART demonstrations: 1000 demonstrations with sigma 0.02 (200 k environment
+# steps), cloned for 30 epochs with a cosine-decayed rate into a 256-256 policy on inputs
+# standardised with a std floor of 0.1, then a policy std below the DART noise with room
+# to shrink (cloning keeps the std; a larger one buries the cloned behaviour in noise, so
+# NPG's batches hold few successes). The clone's failures are a matter of precision (the
+# arm's actuators are force motors, so a small action error is a missed grasp), which
+# data, width and the decayed rate buy together; a 256-256 policy overfits 400
+# demonstrations. results/README.md has the runs behind each value.
+DART_DAPG = NPGConfig(num_demonstrations=1000, demonstration_noise=0.02, bc_epochs=30,
+                      bc_cosine_decay=True, bc_input_std_floor=0.1,
+                      policy_hidden_sizes=(256, 256), init_log_std=-4.0, min_log_std=-5.0)
 RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}

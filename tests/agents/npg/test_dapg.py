@@ -142,7 +142,7 @@ def test_demonstrations_must_match_policy_sizes():
 
 def test_cloning_a_few_scripted_demonstrations_beats_the_untrained_policy_on_relocate():
     """20 DART demonstrations of the scripted expert, cloned with the recipe's settings
-    (standardised inputs, 30 epochs), against the same network untrained, on 10 held-out
+    (standardised inputs, 30 cosine-decayed epochs; a 64-64 policy), against the same network untrained, on 10 held-out
     episodes of relocate_apple: the clone lifts the apple towards the target."""
     from tdrl_suite.agents.npg import DART_DAPG
     from tdrl_suite.models import demos
@@ -151,7 +151,9 @@ def test_cloning_a_few_scripted_demonstrations_beats_the_untrained_policy_on_rel
     demonstrations, trajectories = record_demonstrations(
         factory, demos.ScriptedPolicy, range(100, 120), action_noise=0.02)
     assert np.mean([t.extras["success"] for t in trajectories]) >= 0.8
-    config = dataclasses.replace(DART_DAPG, num_trajectories=1, max_episode_steps=200)
+    # The recipe's 256-256 policy needs more demonstrations than this test can record.
+    config = dataclasses.replace(DART_DAPG, num_trajectories=1, max_episode_steps=200,
+                                 policy_hidden_sizes=(64, 64))
     builder = NPGBuilder(config)
     networks = builder.make_networks(demonstrations.observations.shape[1], 30)
     untrained = builder.make_learner(networks, 0)
@@ -162,7 +164,7 @@ def test_cloning_a_few_scripted_demonstrations_beats_the_untrained_policy_on_rel
         worker = workers.EpisodeWorker(spec, core.StaticVariableSource(
             {"policy": learner.get_variables(["policy"])[0], "version": 0}))
         returns[name] = np.array([worker.run_episode(seed).rewards.sum() for seed in range(500, 510)])
-    # Measured: untrained -7.5 ... -1.8; cloned median 35 (one episode 364, near success;
-    # nine of ten above the untrained policy's best).
+    # Measured: untrained -7.5 ... -1.8; cloned median 49, eight of ten above the
+    # untrained policy's best, three of them (326-565) near success.
     assert np.sum(returns["cloned"] > returns["untrained"].max()) >= 7, returns
     assert np.median(returns["cloned"]) > returns["untrained"].max() + 10, returns
