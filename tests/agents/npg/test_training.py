@@ -1,4 +1,4 @@
-"""NPG learns a dm_control suite task well above a measured random policy."""
+"""NPG learns a dm_control suite task close to its maximum return, far above fixed policies."""
 
 import numpy as np
 
@@ -23,13 +23,19 @@ def _random_policy_return(seeds):
     return float(np.mean(returns)), float(np.std(returns))
 
 
-def test_npg_beats_random_policy_on_cartpole_balance():
+# The bar for NPG's last two iterations (the return's maximum is 200). Measured on these
+# settings: seeds 0, 1, 2 reach 194.6, 195.7, 197.4; holding the action at zero gives
+# 137 +- 10 per episode and uniform random actions 119 +- 16: a learner that only found
+# "hold still" stays far below the bar.
+LEARNED_RETURN = 185.0
+
+
+def test_npg_balances_cartpole_close_to_the_maximum_return():
     config = NPGConfig(num_trajectories=20, max_episode_steps=200)
     learner, history = train(FACTORY, config, num_iterations=20, seed=0)
     random_mean, random_std = _random_policy_return(core.episode_seeds(0, 99, 20))
     final = np.mean([m["episode_return_mean"] for m in history[-2:]])
-    # Measured: random 119 +- 16 per episode; NPG's last two iterations average 178.
-    assert final > random_mean + 2 * random_std, (final, random_mean, random_std)
+    assert final > LEARNED_RETURN, (final, [m["episode_return_mean"] for m in history])
     assert history[0]["episode_return_mean"] < random_mean + random_std
     assert learner.version == 20
     assert all(m["policy_accepted"] for m in history[:3])
