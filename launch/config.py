@@ -24,7 +24,7 @@ AGENT_REWARDS = {"npg": "sparse", "tdrl": "pose", "tdrl_dapg": "pose"}
 
 # Preset values for the flags a user leaves unset. `paper` is the paper's budget
 # (5000 iterations of 200 episodes of 1000 steps); `quick` fits a 2-core machine in
-# tens of minutes (about 0.7 M environment steps).
+# tens of minutes (about 0.7 M environment steps; measured wall times: results/README.md).
 PRESET_VALUES = {
     "quick": dict(num_iterations=150, num_episodes=24, horizon=200, eval_every=10,
                   eval_episodes=10, video_every=50, checkpoint_every=10),

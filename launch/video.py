@@ -15,7 +15,9 @@ import numpy as np
 from tdrl_suite import atomic, tasks
 from tdrl_suite.tasks import joints
 
-VIDEO_SIZE = (240, 320)  # (height, width); llvmpipe renders this in ~0.1-0.3 s.
+# (height, width); llvmpipe's time for a frame this size: bench/README.md, 'Figures
+# formerly in code comments'.
+VIDEO_SIZE = (240, 320)
 FRAME_STRIDE = 4  # Render every 4th control step: 25 frames/s for Relocate's 0.01 s steps.
 
 

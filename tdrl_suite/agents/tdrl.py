@@ -5,8 +5,8 @@ object in the first frame, queries the pose prior once with the M affordances an
 N - 1 reference poses drawn, seeded, from the object's training grasps, sets the
 episode's target pose on the task (reward 'pose', the paper's Eq. 6), and appends
 the pose to every observation of the episode. This is the only place where task,
-perception and prior meet (see DESIGN.md), so the one conversion between their
-conventions, `hand_affordances`, lives here.
+perception and prior meet, so the one conversion between their conventions,
+`hand_affordances`, lives here.
 """
 
 import dataclasses

@@ -22,8 +22,8 @@ each finger joint to the origin of the body that joint rotates; tips to the `S_*
 sites). The residuals are wrist-to-joint vectors, as in dex-retargeting's vector
 retargeting: `human_k - human_wrist - (d + s R (adroit_k(q) - adroit_wrist))`. The
 offset d lets the wrist keypoint be as noisy as the others (with d = 0 its noise
-enters every vector: measured 2.66 vs 2.55 degrees mean error at 2 mm noise per
-axis); k = 0 gives the residual -d. The palm rotation R, a hand-size scale s, d and
+enters every vector, and the fit errs more: results/README.md, 'ContactPose
+retargeting'); k = 0 gives the residual -d. The palm rotation R, a hand-size scale s, d and
 the 22 finger angles q are fitted together by `scipy.optimize.least_squares` with an
 analytic Jacobian, starting from a closed-form similarity fit (Umeyama 1991) of the
 five points fixed in the palm. q stays among the poses ADROIT can hold: inside the
@@ -38,20 +38,15 @@ ADROIT is a right hand: left hands (`hands[0]`) are mirrored across their own
 sagittal plane first (`mirror_hand`). Human DIPs flex about 2/3 as much as their
 PIPs, so bent human fingers land on the lower edge of ADROIT's coupling band.
 
-Measured on keypoints made by ADROIT's own kinematics (the tests' 50 seeded poses,
-uniform over what ADROIT can hold, hand 1.1x ADROIT, Gaussian noise on every
-keypoint): max 0.01 deg without noise; mean 1.70 deg (max 10.4) at 2 mm RMS per
-keypoint (1.15 mm per axis); 2.55 deg (max 13.3) at 2 mm per axis, 2.66 and 2.77 on
-two other sets of 50 seeds, worst in the thumb (2.5-4.9 deg per joint) and the J0s
-(2.0-3.1). Without the coupling and the prior the same readings gave 2.22 and 3.68
-(3.86, 3.89) deg. With bone lengths off by up to 15% (each finger body's offset scaled by
-U(0.85, 1.15)): 4.2 deg (max 23) without noise and 4.8 (max 24) at 2 mm per axis,
-against 4.7 and 6.1 before, so human hands, whose proportions differ from ADROIT's,
-retarget less exactly. About 12 ms of CPU per grasp at 2 mm noise (20 ms before,
-with finite differences). Tried and dropped, at 2 mm per axis: six starts (3.73 ->
-3.71 deg on poses uniform in the joint limits, for six times the time: the misses
-are noise, not local minima) and a soft_l1 loss (3.11 vs 2.89 deg with the coupling
-and no prior, and 0.27 deg off without noise).
+How exactly this retargets is measured on keypoints made by ADROIT's own kinematics
+(the tests' seeded poses, with keypoint noise, and with bone lengths off): the coupling
+and the prior lower the error, the thumb and the J0s err most, and mismatched bone
+lengths cost more than the noise, so human hands, whose proportions differ from
+ADROIT's, retarget less exactly. Tried and dropped: six starts (the misses are noise,
+not local minima, so the extra starts bought almost nothing for their time) and a
+soft_l1 loss. The figures: results/README.md, 'ContactPose retargeting'; the time per
+grasp (the analytic Jacobian is faster than finite differences): bench/README.md,
+'Figures formerly in code comments'.
 """
 
 import functools

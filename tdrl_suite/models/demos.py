@@ -42,31 +42,25 @@ REACHED = 0.005  # IK position error (m) below which a grasp point counts as rea
 # object's two ends differ); the first the arm reaches at exactly that hand yaw wins.
 # Hammer: the handle diagonal across the palm, at whichever of the four diagonals the
 # arm reaches (they are 90 degrees apart and `placement.YAW_RANGE` spans 2.15 rad; the
-# arm reached two exactly in none of 30 episodes, so their order does not matter).
+# arm was not seen to reach two of them exactly, so their order does not matter).
 # The former single grasp across the handle, head on the hand's -x side, had its yaw
-# clipped by up to 90 degrees in most episodes and slipped out: 0.75 (seed 0), 0.79
-# (seed 1); taking the other side when clipped by > 0, 0.6 or 1 rad: 0.67, 0.67, 0.63.
-# Success by hand yaw - handle yaw (100 episodes, seed 0, counting only the 15-34 in
-# which the arm reaches that yaw exactly): 0 -> 0.32, +-22.5 -> 1.00 / 0.61, +-45 ->
-# 1.00 / 0.97, +-67.5 -> 0.50 / 0.94, +-90 -> 0.11 / 0.77, +-112.5 -> 0.26 / 0.83,
-# +-135 -> 1.00 / 0.96, +-157.5 -> 1.00 / 0.68, 180 -> 0.86. The four diagonals: 0.95
-# (seed 0), 0.98 (seed 1), 0.99 (seed 2); 3 of the 5 failures on seed 0 are objects at
-# the far edge (y > 0.3), where no diagonal is reachable. Offsets: 3 cm from the centre
-# of mass towards the head (seeds 0 / 2: along 0 -> 0.49 / 0.57, 0.015 -> 0.80 / 0.80,
-# 0.025 -> 0.96 / 0.96, 0.035 -> 0.95 / 0.98, 0.04 -> 0.96 / 0.99), 3.5 cm back along
-# the fingers (-0.02 -> 0.96 / 0.99), 0.75 cm to the thumb side (0 -> 0.94 / 0.96).
-# A tighter wrap (finger J0-J2 closed to 1.6 rad, the ctrl limit) did not help: 0.95 /
-# 1.00 (with the former grasp: 0.79).
+# clipped by up to 90 degrees in most episodes and slipped out; taking the other side
+# when clipped did worse. Success by hand yaw - handle yaw favoured the diagonals
+# (+-45 and +-135 degrees). Most failures left are objects at the far edge (y > 0.3),
+# where no diagonal is reachable. Offsets, each chosen from a scan of its values: 3 cm
+# from the centre of mass towards the head, 3.5 cm back along the fingers, 0.75 cm to
+# the thumb side. A tighter wrap (finger J0-J2 closed to 1.6 rad, the ctrl limit) did
+# not help. The success of each choice: results/README.md, 'Scripted expert'.
 _HAMMER = placement.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)
 DEMO_GRASPS = {"hammer": tuple(_HAMMER._replace(yaw_offset=np.radians(offset))
                                for offset in (45, 135, -45, -135))}
 # Which way round (of the pi symmetry) to take an asymmetric object: the preferred hand
 # yaw is the long axis' yaw + the grasp's yaw offset + this, clipped to the arm's
 # `placement.YAW_RANGE` (turning by pi instead would align better, but measured worse).
-# Camera: lens (+y) towards the fingertips; with the lens on the thumb side 9 / 42
-# episodes failed, against 4 / 58 (0.87 -> 0.91).
+# Camera: lens (+y) towards the fingertips; episodes with the lens on the thumb side
+# failed more often (results/README.md, 'Scripted expert').
 PREFERRED_SIDE = {"camera": 0.0}
-# Camera: closing over 35 steps instead of 25 (0.91 -> 0.93).
+# Camera: closing over 35 steps instead of 25 (results/README.md, 'Scripted expert').
 OBJECT_CLOSE_STEPS = {"camera": 35}
 
 

@@ -39,9 +39,9 @@ _LIFT, _LIFT_STEPS, _SHAKE_STEPS = 0.15, 30, 60
 _SHAKE_AMPLITUDE, _SHAKE_HZ = 0.03, 2.0  # m, Hz: +-3 cm in x and y at 2 Hz after the lift.
 
 
-# Synthesis perturbs a top grasp by up to these (m, m, m, rad) for diversity. Measured
-# on the bottle (16 attempts each, one perturbation at a time): +-2 cm along the axis
-# holds 7/16, +-1 cm forward 10/16, +-0.15 rad yaw 8/16, none 16/16; these keep most.
+# Synthesis perturbs a top grasp by up to these (m, m, m, rad) for diversity: larger
+# perturbations lose many grasps, these keep most (measured on the bottle:
+# results/README.md, 'Grasp synthesis').
 _PERTURBATION = dict(along=0.01, height=0.004, forward=0.005, yaw=0.06)
 
 
@@ -147,8 +147,9 @@ def _synergy_close(env, placement, contacts):
 
     The synergy is the same for every grasp (an earlier version scaled it per finger
     and spread the fingers at random): the finger pose then depends on where the hand
-    is on the object, not on noise no affordance can explain (measured: the random
-    spread alone gave the largest per-joint spread in 4 of 6 objects, FFJ3 / LFJ3).
+    is on the object, not on noise no affordance can explain (the random spread alone
+    gave the largest per-joint spread in most objects: results/README.md, 'Grasp
+    synthesis').
 
     Returns (finger angles at the end (22,), finger commands (22,)) or None when fewer
     than two fingers (the thumb counts) touched the object.
@@ -215,8 +216,8 @@ def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | Non
             object_pose=np.r_[object_position, object_yaw],
             object_affordance=np.r_[yaw_matrix(-object_yaw) @ offset, 0.0, 0.0, hand_yaw - object_yaw])
         # Keep only grasps that also hold when replayed from the library's own fields,
-        # and that the fingers make: some placements wedge the object (measured: 3 of
-        # 10 bottle grasps held with the hand left open).
+        # and that the fingers make: some placements wedge the object (measured on the
+        # bottle: results/README.md, 'Grasp synthesis').
         if replay_grasp(env, grasp) and not replay_grasp(env, dict(grasp, finger_commands=PRESHAPE)):
             kept.append(grasp)
     return kept

@@ -10,7 +10,8 @@ Used by grasp synthesis (`grasps`) and by the scripted demos (`demos`):
   episode).
 - `arm_control` turns mount joint targets into the affine mount actuators' ctrl as a
   stiff PD law with gravity compensation: the actuators' own stiffness (200 N/m) is too
-  soft to track a reach in time (measured: the palm lags ~10 steps and overshoots);
+  soft to track a reach in time (the palm lags and overshoots: results/README.md,
+  'Hand placement');
   `wrist_control` holds the wrist against gravity.
 """
 
@@ -22,9 +23,9 @@ import numpy as np
 from tdrl_suite.tasks import joints
 
 NUM_PLACEMENT_JOINTS = len(joints.ARM_JOINTS) + len(joints.WRIST_JOINTS)
-# Mount PD gains on top of gravity compensation (N/m or N m/rad, N s/m). Measured on
-# relocate_apple (20 seeds): kp 400 lags and fails 15/20, kp 1500 with kd 20 goes
-# unstable (ctrl is held for 5 substeps), kp 800 / kd 10 tracks and succeeds 20/20.
+# Mount PD gains on top of gravity compensation (N/m or N m/rad, N s/m). On
+# relocate_apple a softer kp lags and fails, a stiffer one goes unstable (ctrl is held
+# for 5 substeps), and these track (results/README.md, 'Hand placement').
 ARM_KP, ARM_KD = 800.0, 10.0
 # Hand yaw the wrist (WRJ1) plus the mount's yaw (ARRy) reach over the workspace.
 YAW_RANGE = (-1.25, 0.9)
@@ -120,7 +121,7 @@ def arm_control(physics, hand, arm_targets, arm_velocities=None):
     The mount actuators are affine (force = 500 u - 200 q): u is chosen so the force
     equals kp (q* - q) + kd (q'* - q') + d q'* + qfrc_bias, where d is the joints'
     damping (20): the velocity feed-forward removes the lag a moving target has
-    under damping (measured: ~4 cm at the end of a reach without it).
+    under damping (measured without it: results/README.md, 'Hand placement').
     """
     arm = physics.bind(hand.joints[:len(joints.ARM_JOINTS)])
     actuators = physics.bind(hand.actuators[:len(joints.ARM_JOINTS)])
@@ -135,8 +136,9 @@ def arm_control(physics, hand, arm_targets, arm_velocities=None):
 def wrist_control(physics, hand, wrist_targets):
     """Wrist ctrl (2,) that holds `wrist_targets` against gravity.
 
-    The wrist servos are soft (kp 10): uncompensated, WRJ0 sags ~0.24 rad (3 cm at
-    the grasp site) with the palm facing down, so the command leads by bias / kp.
+    The wrist servos are soft (kp 10): uncompensated, WRJ0 sags with the palm facing
+    down, centimetres at the grasp site (results/README.md, 'Hand placement'), so the
+    command leads by bias / kp.
     """
     wrist = hand.joints[len(joints.ARM_JOINTS):NUM_PLACEMENT_JOINTS]
     kp = physics.bind(hand.actuators[len(joints.ARM_JOINTS):NUM_PLACEMENT_JOINTS]).gainprm[:, 0]
@@ -175,7 +177,8 @@ TOP_GRASPS = {
     "banana": (TopGrasp(0.0, 0.0, 0.0, -0.03), TopGrasp(np.pi / 2, 0.0, -0.005, 0.015, 0.015)),
     "light_bulb": (TopGrasp(0.0, 0.0, -0.01, -0.015, -0.015),),
     "camera": (TopGrasp(0.0, 0.0, 0.0, 0.0),),
-    # The 2.4 cm handle lies flat on the table: few placements hold it (demo: 0.34).
+    # The 2.4 cm handle lies flat on the table: few placements hold it (the scripted demo
+    # with it: results/README.md, 'Scripted expert'; the demos use `demos.DEMO_GRASPS`).
     "hammer": (TopGrasp(0.0, 0.0, 0.0, 0.0, -0.03),),
     "bottle": (TopGrasp(0.0, 0.0, -0.01, 0.0, -0.03),),
 }

@@ -19,9 +19,9 @@ Design choices the paper leaves open:
   output could not depend on which affordance is the target.
 - Residual read-out (``residual``, on by default): the read-out is a correction to the mean
   of the reference poses, in the squashed space, and starts at zero, so an untrained model
-  predicts the mean reference pose. That baseline is hard to beat on held-out grasps (a
-  plain read-out trained on the shipped tuples erred 29% of range on the worst joint, the
-  mean 22%); the model learns what it can explain on top of it.
+  predicts the mean reference pose. That baseline is hard to beat on held-out grasps (the
+  figures for a plain read-out trained on the shipped tuples: results/README.md, 'Pose
+  transformer'); the model learns what it can explain on top of it.
 - Joint limits: the read-out is squashed into each joint's range,
   ``low + (high − low) · sigmoid(z)``, so every output lies within the limits at training
   and inference alike (no clipping).
@@ -111,7 +111,8 @@ def token_attention(query, key, value, mask=None, **unused):
 
     The same function as ``nn.dot_product_attention`` (a test checks it) without its
     batched matmuls: with 4-wide heads and ≤ 5 tokens, XLA:CPU runs those as thousands of
-    tiny dots, and a training step took 3.5× as long (41 vs 12 ms, 2 cores, batch 256).
+    tiny dots, and a training step took several times as long (bench/README.md, 'Pose
+    transformer').
     Dropout is not used, so its arguments are ignored.
     """
     del unused

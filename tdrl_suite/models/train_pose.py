@@ -7,11 +7,12 @@ error as its RMSE, so the criterion is RMSE_j < 0.05 · (high_j − low_j) for a
 Deterministic from ``TrainConfig.seed`` (initialisation, minibatch order, noise).
 
 Training affordances get Gaussian noise (``TrainConfig.affordance_noise``). With 8 grasps
-per object the noiseless model memorises each grasp's exact affordance: it met the
-validation criterion in ~2,700 steps (validation targets are the same training grasps) and
-then erred 29% of range on held-out grasps' worst joint, against 16.7% with the noise (the
-mean reference pose: 16.7%). With the noise the validation criterion is out of reach, so
-training spends the 4,000-step budget (about a minute on 2 cores).
+per object the noiseless model memorises each grasp's exact affordance: it meets the
+validation criterion (validation targets are the same training grasps) and then errs more
+on held-out grasps than the model trained with the noise (the figures, and the mean
+reference pose's: results/README.md, 'Pose transformer'). With the noise the validation
+criterion is out of reach, so training spends the 4,000-step budget (its wall time:
+bench/README.md, 'Pose transformer').
 
 Tuples are ``(affordances (n, M, 6), reference_poses (n, N−1, 22), target_poses (n, 22))`` as
 returned by ``pose_dataset.load_tuples``; the caller passes them in, so any source plugs in.

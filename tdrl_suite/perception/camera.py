@@ -12,7 +12,7 @@ import weakref
 import numpy as np
 from dm_control.mujoco import engine
 
-DEFAULT_IMAGE_SIZE = (128, 128)  # (height, width): ~9 ms per depth render on Mesa llvmpipe.
+DEFAULT_IMAGE_SIZE = (128, 128)  # (height, width); render time: bench/README.md, 'Perception'.
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,7 +99,8 @@ def make_camera(physics, name: str, size=DEFAULT_IMAGE_SIZE) -> Camera:
 
 
 # dm_control renderers per physics (keyed by its MjData, which lives as long as it does):
-# `physics.render` builds a new scene on every call, ~10 ms of a ~25 ms depth render.
+# `physics.render` builds a new scene on every call, a large part of a depth render's time
+# (bench/README.md, 'Perception').
 _RENDERERS = weakref.WeakKeyDictionary()
 
 

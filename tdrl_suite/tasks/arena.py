@@ -42,7 +42,8 @@ class TableArena(composer.Arena):
         # step (bench/stability.py). implicitfast keeps its spin bounded, and treats
         # the joint damping implicitly as Euler does.
         root.option.integrator = "implicitfast"
-        # The shadow map makes RGB rendering ~4x slower on Mesa llvmpipe.
+        # The shadow map makes RGB rendering several times slower on Mesa llvmpipe
+        # (bench/README.md, 'Figures formerly in code comments').
         root.visual.quality.shadowsize = 2048 if shadows else 0
         # No multisampling: a multisampled depth buffer resolves to the depth of its
         # first sample (off the pixel centre by (-1/8, 3/8) of a pixel on Mesa), so

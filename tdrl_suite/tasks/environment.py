@@ -59,9 +59,10 @@ class LeanEnvironment(composer.Environment):
         return timestep
 
     def _step_physics(self) -> str | None:
-        """`Physics.step(n)` without its wrappers (~30 us a call): the same MuJoCo
-        calls (dm_control's legacy step: kinematics stay in sync with the state)
-        and the same divergence check. Returns the new warnings' names, if any."""
+        """`Physics.step(n)` without its wrappers (their cost: bench/README.md,
+        'Environment throughput'): the same MuJoCo calls (dm_control's legacy step:
+        kinematics stay in sync with the state) and the same divergence check.
+        Returns the new warnings' names, if any."""
         before = self._warning_counts.copy()
         mujoco.mj_step2(self._mj_model, self._mj_data)
         if self._n_sub_steps > 1:

@@ -9,7 +9,8 @@ Changes to the DAPG hand, and why:
 - `ARTy` (the vertical mount slide) has range [-0.2, 0.2] instead of [0, 0.2]: with
   DAPG's range the palm cannot descend below ~0.12 m and the fingers never reach an
   object on the table (table top z = 0).
-- Materials lose their reflectance (reflections double rendering time).
+- Materials lose their reflectance (reflections make the renderer draw the scene twice;
+  the cost: bench/README.md, 'Figures formerly in code comments').
 - Sensors are removed (no observable uses them; they cost time every step).
 - `option`, `size` and `visual` settings move to the arena, which owns the scene.
 Actuator gains are DAPG's: arm gain 500 / bias -200 (so an arm joint settles at
@@ -46,8 +47,8 @@ def _hand_xml() -> str:
     for texture in list(spec.textures):
         spec.delete(texture)
     for material in spec.materials:
-        # Reflective materials make the renderer draw the scene twice (2x slower
-        # RGB and depth on Mesa llvmpipe).
+        # Reflective materials make the renderer draw the scene twice (slower RGB and
+        # depth on Mesa llvmpipe: bench/README.md, 'Figures formerly in code comments').
         material.reflectance = 0.0
     spec.joint("ARTy").range = joints.ARTY_RANGE
     spec.actuator("A_ARTy").ctrlrange = joints.ARTY_RANGE

@@ -69,7 +69,8 @@ class Relocate(composer.Task):
             raise ValueError(f"unknown cameras {unknown}; valid cameras: {', '.join(camera_names)}")
         height, width = camera_size
         # These run every control step: they index the MuJoCo arrays that
-        # `after_compile` caches (dm_control's attribute wrappers cost ~2 us a read).
+        # `after_compile` caches (dm_control's attribute wrappers cost microseconds a
+        # read: bench/README.md, 'Figures formerly in code comments').
         site = lambda name: self._site_xpos[getattr(self, name)]  # noqa: E731
         observables = {
             "hand_joint_positions": lambda _: self._qpos[self._hand_qpos],

@@ -1,8 +1,9 @@
 """The NPG actor: samples from the Gaussian policy with a NumPy forward pass.
 
 A jitted JAX call on the CPU costs tens of microseconds of dispatch per step,
-comparable to a physics step; the same MLP in NumPy costs a few (measured in
-bench/agents.py). This module imports no JAX, so actor processes stay light.
+comparable to a physics step; the same MLP in NumPy costs a few (measured by
+bench/agents.py: bench/README.md, 'Agents'). This module imports no JAX, so actor
+processes stay light.
 """
 
 import dataclasses

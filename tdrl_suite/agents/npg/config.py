@@ -104,7 +104,7 @@ class NPGConfig:
 # Named recipes: the learner settings each agent trains with. ``launch.run --agent=A``
 # starts from RECIPES[A] (its budget flags then set num_trajectories and
 # max_episode_steps), so ``npg.train(..., config=RECIPES[A])`` runs the same learner.
-# The measured effect of each recipe's values is recorded in results/ and launch/README.md.
+# The measured effect of each recipe's values is recorded in results/README.md.
 PAPER_NPG = NPGConfig()  # The paper's baseline: mjrl's NPG on the sparse reward.
 PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose reward.
 # T-DRL with DART demonstrations: 1000 demonstrations with sigma 0.02 (200 k environment
