@@ -25,6 +25,7 @@ def test_cloning_dart_demonstrations_succeeds_on_relocate_apple():
     seeds = evaluation.evaluation_seeds(0, 50, set(agents.demonstration_seeds(0, 1000)), stream=7)
     results, _ = evaluation.PolicyEvaluator(factory, setup.conditioner_factory)(
         learner.get_variables(["policy"])[0], seeds)
-    # Measured on these seeds: 0.86 (BC seeds 1, 2: 0.54, 0.86); the same cloning of 100
-    # plain demonstrations (demonstration_noise=0) 0.24 (0.28, 0.18).
+    # Measured on these seeds: 0.90 with the 256-256, cosine-decayed recipe of commit c93a878;
+    # 0.86 with the former 64-64 one (BC seeds 1, 2: 0.54, 0.86), which cloned 100 plain
+    # demonstrations (demonstration_noise=0) to 0.24 (0.28, 0.18).
     assert evaluation.summarize(results)["success_rate"] >= 0.6
