@@ -133,6 +133,32 @@ def test_demo_term_pulls_policy_towards_demonstrations():
     assert likelihoods[1] > likelihoods[0] + 0.03, likelihoods
 
 
+def test_cloning_standardises_inputs_with_a_floor_and_cosine_decay_fits_closer():
+    rng = np.random.default_rng(0)
+    observations = rng.normal(size=(2048, 4)).astype(np.float32)
+    observations[:, 3] = 0.5 + 1e-3 * observations[:, 3]  # A feature the expert barely moves.
+    noise = 0.3 * rng.normal(size=(2048, 2)).astype(np.float32)  # Keeps minibatch gradients noisy.
+    demonstrations = core.Demonstrations(observations, np.tanh(observations[:, :2]) + noise)
+    builder = NPGBuilder(NPGConfig(max_episode_steps=20, bc_epochs=0))
+    networks = builder.make_networks(4, 2)
+    losses = {}
+    for decay in (False, True):
+        learner = builder.make_learner(networks, 0)
+        losses[decay] = learner.behaviour_clone(
+            demonstrations, epochs=20, batch_size=32, learning_rate=1e-2,
+            input_std_floor=0.1, cosine_decay=decay)["bc_loss_after"]
+    params = learner.get_variables(["policy"])[0]["params"]
+    np.testing.assert_allclose(params["input_std"][:3], observations[:, :3].std(axis=0), rtol=1e-4)
+    assert params["input_std"][3] == pytest.approx(0.1)
+    # The same minibatches: the annealed rate settles below the constant rate's minibatch
+    # noise (measured 0.175 against 0.181; the labels' own noise is about 0.18).
+    assert losses[True] < losses[False] - 0.003, losses
+    with pytest.raises(ValueError, match="std_floor must be positive"):
+        learner = builder.make_learner(networks, 0)
+        learner.behaviour_clone(demonstrations, epochs=1, batch_size=32, learning_rate=1e-3,
+                                input_std_floor=0.0)
+
+
 def test_demonstrations_must_match_policy_sizes():
     bad = core.Demonstrations(np.zeros((64, 4), np.float32), np.zeros((64, 1), np.float32))
     with pytest.raises(ValueError, match="sizes"):
