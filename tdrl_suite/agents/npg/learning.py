@@ -369,12 +369,12 @@ class NPGLearner(core.Learner):
         self._version += 1
         return metrics
 
-    def behaviour_clone(
-        self, demonstrations: core.Demonstrations, *, epochs: int, batch_size: int,
-        learning_rate: float, standardize: bool = True, input_std_floor: float = 1e-2,
-        cosine_decay: bool = False,
-    ) -> dict:
-        """DAPG's initialisation: fits the policy mean to demonstrations before any update."""
+    def behaviour_clone(self, demonstrations: core.Demonstrations, **settings) -> dict:
+        """DAPG's initialisation: fits the policy mean to demonstrations before any update.
+
+        ``settings`` are `dapg.behaviour_cloning`'s (epochs, batch size, learning rate,
+        input standardisation and its floor, cosine decay).
+        """
         if self._version != 0:
             raise ValueError(f"behaviour cloning initialises a policy; learner is at version {self._version}")
         policy_params, metrics = dapg.behaviour_cloning(
@@ -382,12 +382,7 @@ class NPGLearner(core.Learner):
             self._state.policy_params,
             demonstrations,
             seed=int(jax.random.randint(self._state.key, (), 0, 2**31 - 1)),
-            epochs=epochs,
-            batch_size=batch_size,
-            learning_rate=learning_rate,
-            standardize=standardize,
-            input_std_floor=input_std_floor,
-            cosine_decay=cosine_decay,
+            **settings,
         )
         self._state = self._state._replace(policy_params=policy_params)
         return metrics
