@@ -85,7 +85,7 @@ class _Squeeze:
     """The scripted expert with the fingers driven to their limits once it closes them."""
 
     def __init__(self, env):
-        from tdrl_suite.models import demos  # The expert is needed by this pattern only.
+        from tdrl_suite.expert import demos  # The expert is needed by this pattern only.
 
         self._expert = demos.ScriptedPolicy(env)
         self._fingers = slice(len(tasks.joints.ARM_JOINTS) + len(tasks.joints.WRIST_JOINTS), None)

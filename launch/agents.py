@@ -65,7 +65,7 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
     if os.path.exists(path):
         with np.load(path) as data:
             return Demonstrations(data["observations"], data["actions"])
-    from tdrl_suite.models import demos
+    from tdrl_suite.expert import demos
 
     demonstrations, _ = npg.record_demonstrations(
         environment_factory, demos.ScriptedPolicy,

@@ -9,7 +9,7 @@ import time
 
 from absl import app, flags, logging
 
-from tdrl_suite.models import grasps
+from tdrl_suite.expert import grasps
 from tdrl_suite.tasks.props import OBJECT_NAMES
 
 _OUTPUT = flags.DEFINE_string("output", None, "npz to write; default: the packaged library")

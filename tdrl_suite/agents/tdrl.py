@@ -122,7 +122,8 @@ class PoseConditionerFactory:
     feature_size = len(FINGER_JOINTS)
 
     def __call__(self, environment) -> PoseConditioner:
-        from tdrl_suite.models import PosePrior, grasps
+        from tdrl_suite.expert import grasps
+        from tdrl_suite.models import PosePrior
 
         library = grasps.load_library(self.object_name, self.library_path)
         prior = PosePrior.load(self.prior_path)

@@ -1,4 +1,6 @@
-from tdrl_suite.models.prior import PosePrior
-from tdrl_suite.models import contactpose, demos, grasps, placement, pose_dataset
+"""The pose transformer: its model, training, baselines, tuples and the shipped prior."""
 
-__all__ = ["PosePrior", "contactpose", "demos", "grasps", "placement", "pose_dataset"]
+from tdrl_suite.models.prior import PosePrior
+from tdrl_suite.models import pose_dataset
+
+__all__ = ["PosePrior", "pose_dataset"]

@@ -20,7 +20,7 @@ Train and test targets are therefore disjoint grasps.
 
 import numpy as np
 
-from tdrl_suite.models import grasps
+from tdrl_suite.expert import grasps
 from tdrl_suite.tasks.props import OBJECT_NAMES
 
 SPLITS = ("train", "test")

@@ -7,7 +7,8 @@ import pytest
 
 from tdrl_suite.agents import core, tdrl, workers
 from tdrl_suite.agents.npg import NPGActorFactory, NPGConfig, networks as networks_lib, train
-from tdrl_suite.models import PosePrior, grasps, prior as prior_lib
+from tdrl_suite.expert import grasps
+from tdrl_suite.models import PosePrior, prior as prior_lib
 from tdrl_suite.models.pose_transformer import PoseTransformer, PoseTransformerConfig
 from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES
 

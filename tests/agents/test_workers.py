@@ -6,7 +6,7 @@ from dm_env import specs
 
 from tdrl_suite.agents import core, workers
 from tdrl_suite.agents.npg import NPGActorFactory, ScriptedActorFactory
-from tdrl_suite.models import demos
+from tdrl_suite.expert import demos
 from tdrl_suite.tasks import relocate
 
 

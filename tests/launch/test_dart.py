@@ -5,7 +5,7 @@ import pytest
 from launch import agents, environments, evaluation
 from launch import config as config_lib
 from tdrl_suite.agents import npg
-from tdrl_suite.models import demos
+from tdrl_suite.expert import demos
 
 
 @pytest.mark.slow

@@ -147,7 +147,7 @@ def test_evaluation_seeds_are_seeded_distinct_and_avoid_training_seeds():
 
 
 def test_evaluation_scores_an_expert_1_and_a_still_hand_0():
-    from tdrl_suite.models import demos
+    from tdrl_suite.expert import demos
 
     factory = environments.make_environment_factory("relocate_apple", "dense", 200)
     seeds = evaluation.evaluation_seeds(0, 4, exclude=set())

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from tdrl_suite import tasks
-from tdrl_suite.models import grasps, pose_dataset
+from tdrl_suite.expert import grasps
+from tdrl_suite.models import pose_dataset
 
 
 @pytest.fixture(scope="module")

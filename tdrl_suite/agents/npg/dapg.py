@@ -28,7 +28,7 @@ def record_demonstrations(
     """Runs a scripted expert in the policy's observation format (conditioner included).
 
     ``expert_factory(environment)`` returns an object with ``reset(timestep)`` and
-    ``__call__(timestep) -> action``, like ``tdrl_suite.models.demos.ScriptedPolicy``.
+    ``__call__(timestep) -> action``, like ``tdrl_suite.expert.demos.ScriptedPolicy``.
     ``action_noise`` > 0 records DART demonstrations: the executed actions carry
     Gaussian noise of that standard deviation (seeded per episode), the recorded
     labels are the expert's clean actions (see ``acting.ScriptedActor``).

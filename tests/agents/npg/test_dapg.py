@@ -171,7 +171,7 @@ def test_cloning_a_few_scripted_demonstrations_beats_the_untrained_policy_on_rel
     (standardised inputs, 30 cosine-decayed epochs; a 64-64 policy), against the same network untrained, on 10 held-out
     episodes of relocate_apple: the clone lifts the apple towards the target."""
     from tdrl_suite.agents.npg import DART_DAPG
-    from tdrl_suite.models import demos
+    from tdrl_suite.expert import demos
 
     factory = workers.TaskEnvironmentFactory("relocate_apple")  # 200 steps, dense reward.
     demonstrations, trajectories = record_demonstrations(

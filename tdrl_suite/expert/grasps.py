@@ -21,7 +21,7 @@ import importlib.resources
 import numpy as np
 
 from tdrl_suite import atomic
-from tdrl_suite.models.placement import (
+from tdrl_suite.expert.placement import (
     NUM_PLACEMENT_JOINTS, POWER_GRASP, PRESHAPE, TOP_GRASPS, ArmIK, arm_control,
     grasp_site_offset, wrist_control, yaw_matrix)
 from tdrl_suite.tasks import joints

@@ -21,7 +21,7 @@ import pytest
 from dm_control import mjcf
 from scipy.spatial.transform import Rotation
 
-from tdrl_suite.models import contactpose
+from tdrl_suite.experimental import contactpose
 from tdrl_suite.tasks import hand, joints
 
 # ContactPose order: wrist, then thumb, index, middle, ring, little from base to tip.

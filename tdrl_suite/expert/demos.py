@@ -25,7 +25,7 @@ import dataclasses
 import numpy as np
 
 from tdrl_suite import atomic, tasks
-from tdrl_suite.models import placement
+from tdrl_suite.expert import placement
 
 SCHEMA_VERSION = 1
 # Phase lengths in control steps (0.01 s each): approach a point above the grasp,

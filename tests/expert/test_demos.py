@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tdrl_suite import tasks
-from tdrl_suite.models import demos
+from tdrl_suite.expert import demos
 
 # Success over 100 seeded episodes (seed 0), measured on 15 Dec 2026 with the implicitfast
 # integrator (with Euler: 1.0, 0.98, 0.99, 0.93, 0.95, 0.95).

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tdrl_suite import tasks
-from tdrl_suite.models import grasps, placement
+from tdrl_suite.expert import grasps, placement
 from tdrl_suite.tasks import joints
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tdrl_suite import tasks
-from tdrl_suite.models import placement
+from tdrl_suite.expert import placement
 
 
 def test_ik_places_the_grasp_site_with_the_requested_yaw():
