@@ -23,7 +23,7 @@ import numpy as np
 from absl import app, flags
 
 from tdrl_suite import tasks
-from tdrl_suite.agents import backends, core, workers
+from tdrl_suite.agents import backends, environment_loop, flattening, types, variable_utils, workers
 from tdrl_suite.agents.npg import NPGActorFactory, NPGBuilder, NPGConfig, policy_forward
 
 _TASK = flags.DEFINE_string("task", "relocate_apple", "Relocate task to measure.")
@@ -90,7 +90,7 @@ def main(argv):
     horizon = env.task.horizon
     config = NPGConfig(max_episode_steps=horizon, num_trajectories=_BATCH_STEPS.value // horizon)
     builder = NPGBuilder(config)
-    obs_size = core.flat_observation_size(env.observation_spec())
+    obs_size = flattening.flat_observation_size(env.observation_spec())
     act_size = env.action_spec().shape[0]
     networks = builder.make_networks(obs_size, act_size)
     learner = builder.make_learner(networks, seed=0)
@@ -107,7 +107,7 @@ def main(argv):
           f"({jax_us / numpy_us:.1f}x)")
 
     # 2. Actor loop against the environment and raw physics.
-    source = core.StaticVariableSource({"policy": numpy_policy, "version": 0})
+    source = variable_utils.StaticVariableSource({"policy": numpy_policy, "version": 0})
     spec = workers.WorkerSpec(factory, NPGActorFactory())
     worker = workers.EpisodeWorker(spec, source)
     seeds = range(_EPISODES.value)
@@ -118,7 +118,7 @@ def main(argv):
     steps = sum(len(actions) for actions in episodes)
     starts, controls = [], []
     for seed, actions in zip(seeds, episodes):
-        core.reseed_environment(env, seed)
+        environment_loop.reseed_environment(env, seed)
         env.reset()
         starts.append((env.physics.data.qpos.copy(), env.physics.data.qvel.copy()))
         controls.append(np.array([env.task.action_to_control(a) for a in actions]))
@@ -133,7 +133,7 @@ def main(argv):
     def bare_env():
         start = time.perf_counter()
         for seed, actions in zip(seeds, episodes):
-            core.reseed_environment(env, seed)
+            environment_loop.reseed_environment(env, seed)
             env.reset()
             for action in actions:
                 env.step(action)
@@ -161,7 +161,7 @@ def main(argv):
         ]
     raw_scaling = np.median([two / one for one, two in raw_pairs])
     print(f"raw physics, 2 processes / 1: {raw_scaling:.2f}")
-    seeds = core.episode_seeds(0, 0, 8)
+    seeds = environment_loop.episode_seeds(0, 0, 8)
     with backends.make_sampler("multiprocess", spec, num_workers=1) as single, \
             backends.make_sampler("multiprocess", spec, num_workers=2) as double:
         single.collect(source, seeds[:1])  # Warm: processes built.
@@ -179,13 +179,13 @@ def main(argv):
           f"steps/s, ratio {speedup:.2f} ({speedup / raw_scaling:.2f} of raw physics' scaling)")
 
     # 4. Learner update against sampling, for a batch of batch_steps.
-    batch_seeds = core.episode_seeds(0, 0, config.num_trajectories)
+    batch_seeds = environment_loop.episode_seeds(0, 0, config.num_trajectories)
     with backends.make_sampler("multiprocess", spec, num_workers=2) as sampler:
         sampler.collect(learner, batch_seeds[:2])
         start = time.perf_counter()
         trajectories = sampler.collect(learner, batch_seeds)
         sampling = time.perf_counter() - start
-    batch = core.Batch.from_trajectories(trajectories, horizon)
+    batch = types.Batch.from_trajectories(trajectories, horizon)
     start = time.perf_counter()
     learner.step(batch)
     first = time.perf_counter() - start

@@ -2,24 +2,17 @@
 
 from tdrl_suite.agents import npg
 from tdrl_suite.agents.backends import BACKENDS, Sampler, make_sampler
-from tdrl_suite.agents.core import (
+from tdrl_suite.agents.environment_loop import EnvironmentLoop, episode_seeds, reseed_environment
+from tdrl_suite.agents.flattening import flat_observation_size, flatten_observation
+from tdrl_suite.agents.interfaces import (
     Actor,
-    Batch,
-    Demonstrations,
-    EnvironmentLoop,
     EpisodeConditioner,
     EpisodicActor,
     Learner,
-    StaticVariableSource,
-    Trajectory,
-    TrajectoryAdder,
-    VariableClient,
     VariableSource,
-    episode_seeds,
-    flat_observation_size,
-    flatten_observation,
-    reseed_environment,
 )
+from tdrl_suite.agents.types import Batch, Demonstrations, Trajectory, TrajectoryAdder
+from tdrl_suite.agents.variable_utils import StaticVariableSource, VariableClient
 from tdrl_suite.agents.workers import (
     EpisodeWorker,
     SuiteEnvironmentFactory,

@@ -15,7 +15,7 @@ import numpy as np
 from absl import logging
 from scipy.spatial.transform import Rotation
 
-from tdrl_suite.agents import core
+from tdrl_suite.agents import interfaces
 from tdrl_suite.tasks.joints import FINGER_JOINTS
 
 
@@ -43,7 +43,7 @@ def hand_affordances(perceived: np.ndarray) -> np.ndarray:
     return np.concatenate([perceived[:, :3], angles], axis=1).astype(np.float32)
 
 
-class PoseConditioner(core.EpisodeConditioner):
+class PoseConditioner(interfaces.EpisodeConditioner):
     """Predicts and sets one natural finger pose per episode.
 
     If perception fails (object out of view), the episode gets the mean of the

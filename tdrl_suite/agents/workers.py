@@ -10,7 +10,7 @@ from typing import Callable
 import dm_env
 import numpy as np
 
-from tdrl_suite.agents import core
+from tdrl_suite.agents import environment_loop, interfaces, types, variable_utils
 
 EnvironmentFactory = Callable[[int], dm_env.Environment]
 
@@ -70,10 +70,10 @@ class WorkerSpec:
 class EpisodeWorker:
     """Runs seeded episodes with parameters pulled from a variable source."""
 
-    def __init__(self, spec: WorkerSpec, source: core.VariableSource):
+    def __init__(self, spec: WorkerSpec, source: interfaces.VariableSource):
         self._spec = spec
-        self._client = core.VariableClient(source)
-        self._adder = core.TrajectoryAdder()
+        self._client = variable_utils.VariableClient(source)
+        self._adder = types.TrajectoryAdder()
         self._build(spec.seed)
 
     def _build(self, seed: int):
@@ -84,11 +84,11 @@ class EpisodeWorker:
         self.actor = self._spec.actor_factory(
             self.environment, self._client, self._adder, conditioner
         )
-        self._loop = core.EnvironmentLoop(self.environment, self.actor)
+        self._loop = environment_loop.EnvironmentLoop(self.environment, self.actor)
 
-    def run_episode(self, episode_seed: int) -> core.Trajectory:
+    def run_episode(self, episode_seed: int) -> types.Trajectory:
         """One episode from the latest parameters, tagged with their version."""
-        if not core.reseed_environment(self.environment, episode_seed):
+        if not environment_loop.reseed_environment(self.environment, episode_seed):
             self._build(episode_seed)  # Unknown random state: rebuild from the seed.
         self.actor.reseed(episode_seed)
         self.actor.update(wait=True)

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tdrl_suite.agents import core, tdrl, workers
+from tdrl_suite.agents import environment_loop, flattening, tdrl, variable_utils, workers
 from tdrl_suite.agents.npg import NPGActorFactory, NPGConfig, networks as networks_lib, train
 from tdrl_suite.expert import grasps
 from tdrl_suite.models import PosePrior, prior as prior_lib
@@ -38,10 +38,10 @@ def conditioner_factory(tmp_path_factory):
 
 
 def _worker(conditioner_factory):
-    size = core.flat_observation_size(ENVIRONMENT(0).observation_spec()) + 22
+    size = flattening.flat_observation_size(ENVIRONMENT(0).observation_spec()) + 22
     nets = networks_lib.make_networks(size, 30)
     params, _ = networks_lib.init_params(nets, jax.random.PRNGKey(0))
-    source = core.StaticVariableSource({"policy": params, "version": 0})
+    source = variable_utils.StaticVariableSource({"policy": params, "version": 0})
     spec = workers.WorkerSpec(ENVIRONMENT, NPGActorFactory(), conditioner_factory)
     return workers.EpisodeWorker(spec, source)
 
@@ -63,7 +63,7 @@ def test_episode_target_pose_comes_from_perception_and_prior(conditioner_factory
     # The grasps lie on the apple: its position is the first observation's
     # 'object_position' entry, found by the flattening rule (keys in sorted order).
     spec = worker.environment.observation_spec()
-    start = sum(core.flat_observation_size(spec[key]) for key in sorted(spec) if key < "object_position")
+    start = sum(flattening.flat_observation_size(spec[key]) for key in sorted(spec) if key < "object_position")
     object_position = trajectory.observations[0, start : start + 3]
     assert np.all(np.linalg.norm(extras["affordances"][:, :3] - object_position, axis=1) < 0.1)
     again = worker.run_episode(5)
@@ -81,7 +81,7 @@ def test_shipped_prior_is_fed_the_first_frame_and_its_prediction_is_the_target()
     worker = _worker(factory)
     extras = worker.run_episode(7).extras
     environment = ENVIRONMENT(0)
-    core.reseed_environment(environment, 7)
+    environment_loop.reseed_environment(environment, 7)
     environment.reset()
     rng = np.random.default_rng([7, 1])  # The actor's stream: references first, then perception.
     library = grasps.load_library("apple")

@@ -4,7 +4,7 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
-from tdrl_suite.agents import core, workers
+from tdrl_suite.agents import environment_loop, flattening, variable_utils, workers
 from tdrl_suite.agents.npg import NPGActorFactory, ScriptedActorFactory
 from tdrl_suite.expert import demos
 from tdrl_suite.tasks import relocate
@@ -54,8 +54,8 @@ def _params(rng, observation_size=1):
 
 
 def test_unseedable_environment_is_rebuilt_per_episode_seed():
-    assert not core.reseed_environment(RandomWalk(0), 1)
-    source = core.StaticVariableSource({"policy": _params(np.random.default_rng(0)), "version": 2})
+    assert not environment_loop.reseed_environment(RandomWalk(0), 1)
+    source = variable_utils.StaticVariableSource({"policy": _params(np.random.default_rng(0)), "version": 2})
     worker = workers.EpisodeWorker(workers.WorkerSpec(RandomWalk, NPGActorFactory()), source)
     first = worker.run_episode(3)
     worker.run_episode(4)
@@ -76,13 +76,13 @@ def test_episodes_of_tasks_with_a_success_metric_record_it():
     params["params"]["mean"]["kernel"] = np.zeros((8, 30), np.float32)
     params["params"]["mean"]["bias"] = np.zeros(30, np.float32)
     params["params"]["log_std"] = np.full(30, -3.0, np.float32)
-    source = core.StaticVariableSource({"policy": params, "version": 0})
+    source = variable_utils.StaticVariableSource({"policy": params, "version": 0})
     spec = workers.WorkerSpec(workers.TaskEnvironmentFactory("relocate_apple"), NPGActorFactory())
     worker = workers.EpisodeWorker(spec, source)
     trajectory = worker.run_episode(5)
     assert trajectory.extras["success"] == worker.environment.task.episode_success()
     assert not trajectory.extras["success"]  # A near-still hand relocates nothing.
-    walk_source = core.StaticVariableSource({"policy": _params(rng), "version": 0})
+    walk_source = variable_utils.StaticVariableSource({"policy": _params(rng), "version": 0})
     walk = workers.EpisodeWorker(workers.WorkerSpec(RandomWalk, NPGActorFactory()), walk_source)
     assert "success" not in walk.run_episode(1).extras
 
@@ -90,9 +90,9 @@ def test_episodes_of_tasks_with_a_success_metric_record_it():
 def test_a_successful_episode_is_recorded_as_a_success():
     spec = workers.WorkerSpec(workers.TaskEnvironmentFactory("relocate_apple"),
                               ScriptedActorFactory(demos.ScriptedPolicy))
-    worker = workers.EpisodeWorker(spec, core.StaticVariableSource({"policy": {}, "version": 0}))
+    worker = workers.EpisodeWorker(spec, variable_utils.StaticVariableSource({"policy": {}, "version": 0}))
     observation_spec = worker.environment.observation_spec()
-    start = sum(core.flat_observation_size(observation_spec[key])
+    start = sum(flattening.flat_observation_size(observation_spec[key])
                 for key in sorted(observation_spec) if key < "object_to_target")
     for seed in (5, 6):
         trajectory = worker.run_episode(seed)

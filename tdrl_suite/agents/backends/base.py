@@ -3,7 +3,7 @@
 import abc
 from collections.abc import Sequence
 
-from tdrl_suite.agents import core
+from tdrl_suite.agents import interfaces, types, variable_utils
 
 
 class Sampler(abc.ABC):
@@ -16,8 +16,8 @@ class Sampler(abc.ABC):
 
     @abc.abstractmethod
     def collect(
-        self, source: core.VariableSource, episode_seeds: Sequence[int]
-    ) -> list[core.Trajectory]:
+        self, source: interfaces.VariableSource, episode_seeds: Sequence[int]
+    ) -> list[types.Trajectory]:
         """The episodes' trajectories, in seed order."""
 
     def close(self):
@@ -30,14 +30,14 @@ class Sampler(abc.ABC):
         self.close()
 
 
-def pull_variables(source: core.VariableSource) -> dict:
+def pull_variables(source: interfaces.VariableSource) -> dict:
     """The broadcast copy of a source's variables: NumPy policy and its version."""
-    client = core.VariableClient(source)
+    client = variable_utils.VariableClient(source)
     client.update(wait=True)
     return {"policy": client.params["policy"], "version": client.version}
 
 
-def check_on_policy(trajectory: core.Trajectory, version: int) -> core.Trajectory:
+def check_on_policy(trajectory: types.Trajectory, version: int) -> types.Trajectory:
     if trajectory.version != version:
         raise RuntimeError(
             f"worker returned a trajectory from parameter version {trajectory.version} "

@@ -12,7 +12,7 @@ from multiprocessing import connection
 
 from absl import logging
 
-from tdrl_suite.agents import core, workers
+from tdrl_suite.agents import variable_utils, workers
 from tdrl_suite.agents.backends import base
 
 START_METHODS = ("spawn", "forkserver")
@@ -20,7 +20,7 @@ START_METHODS = ("spawn", "forkserver")
 
 def _worker_main(conn, spec: workers.WorkerSpec):
     """A worker process: builds its parts, then serves ('variables' | 'episode' | 'close')."""
-    variables = core.StaticVariableSource()
+    variables = variable_utils.StaticVariableSource()
     try:
         worker = workers.EpisodeWorker(spec, variables)
     except Exception:  # Reported to the parent, which raises it.

@@ -12,13 +12,13 @@ import os
 import ray
 from absl import logging
 
-from tdrl_suite.agents import core, workers
+from tdrl_suite.agents import variable_utils, workers
 from tdrl_suite.agents.backends import base
 
 
 class _RayWorker:
     def __init__(self, spec: workers.WorkerSpec):
-        self._variables = core.StaticVariableSource()
+        self._variables = variable_utils.StaticVariableSource()
         self._worker = workers.EpisodeWorker(spec, self._variables)
 
     def set_variables(self, variables):

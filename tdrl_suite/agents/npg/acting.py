@@ -11,7 +11,7 @@ import dataclasses
 import dm_env
 import numpy as np
 
-from tdrl_suite.agents import core
+from tdrl_suite.agents import flattening, interfaces, types, variable_utils
 
 
 def policy_forward(params: dict, observation: np.ndarray):
@@ -27,7 +27,7 @@ def policy_forward(params: dict, observation: np.ndarray):
     return mean, layers["log_std"]
 
 
-class NPGActor(core.EpisodicActor):
+class NPGActor(interfaces.EpisodicActor):
     """Acts from the parameters its variable client last pulled.
 
     The policy's observation is the flattened environment observation followed
@@ -38,10 +38,10 @@ class NPGActor(core.EpisodicActor):
 
     def __init__(
         self,
-        variable_client: core.VariableClient,
+        variable_client: variable_utils.VariableClient,
         action_spec: dm_env.specs.BoundedArray,
-        adder: core.TrajectoryAdder | None = None,
-        conditioner: core.EpisodeConditioner | None = None,
+        adder: types.TrajectoryAdder | None = None,
+        conditioner: interfaces.EpisodeConditioner | None = None,
         deterministic: bool = False,
         seed: int = 0,
     ):
@@ -65,7 +65,7 @@ class NPGActor(core.EpisodicActor):
     def _policy_observation(self, observation):
         if observation is self._last_observation:
             return self._last_policy_observation
-        policy_observation = core.flatten_observation(observation)
+        policy_observation = flattening.flatten_observation(observation)
         if self._features.size:
             policy_observation = np.concatenate([policy_observation, self._features])
         self._last_observation = observation

@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from tdrl_suite.agents import backends, core, workers
+from tdrl_suite.agents import backends, environment_loop, flattening, types, workers
 from tdrl_suite.agents.npg import acting, learning, networks as networks_lib
 from tdrl_suite.agents.npg.config import NPGConfig
 
@@ -33,7 +33,7 @@ class NPGBuilder:
         self,
         networks: networks_lib.NPGNetworks,
         seed: int,
-        demonstrations: core.Demonstrations | None = None,
+        demonstrations: types.Demonstrations | None = None,
     ) -> learning.NPGLearner:
         """An NPG learner; with demonstrations, DAPG: cloned first, then demo-augmented."""
         c = self._config
@@ -81,7 +81,7 @@ def update_config(config: NPGConfig) -> learning.UpdateConfig:
 
 def policy_sizes(environment, conditioner_factory: Callable | None = None) -> tuple[int, int]:
     """(observation size, action size) of the policy for this environment."""
-    observation_size = core.flat_observation_size(environment.observation_spec())
+    observation_size = flattening.flat_observation_size(environment.observation_spec())
     if conditioner_factory is not None:
         observation_size += conditioner_factory(environment).feature_size
     action_spec = environment.action_spec()
@@ -102,7 +102,7 @@ def train(
     ray_address: str | None = None,
     progress_fn: Callable[[dict], None] | None = None,
     learner: learning.NPGLearner | None = None,
-    demonstrations: core.Demonstrations | None = None,
+    demonstrations: types.Demonstrations | None = None,
 ):
     """Runs NPG iterations; returns (learner, list of per-iteration metrics).
 
@@ -121,11 +121,11 @@ def train(
     ) as sampler:
         for _ in range(num_iterations):
             start = time.perf_counter()
-            seeds = core.episode_seeds(seed, learner.version, config.num_trajectories)
+            seeds = environment_loop.episode_seeds(seed, learner.version, config.num_trajectories)
             trajectories = sampler.collect(learner, seeds)
             sampled = time.perf_counter()
             metrics = learner.step(
-                core.Batch.from_trajectories(trajectories, config.max_episode_steps)
+                types.Batch.from_trajectories(trajectories, config.max_episode_steps)
             )
             metrics.update(
                 sampling_seconds=sampled - start,

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from tdrl_suite.agents import core, workers
+from tdrl_suite.agents import types, variable_utils, workers
 from tdrl_suite.agents.npg import acting, networks as networks_lib
 
 
@@ -24,7 +24,7 @@ def record_demonstrations(
     conditioner_factory: Callable | None = None,
     *,
     action_noise: float = 0.0,
-) -> tuple[core.Demonstrations, list[core.Trajectory]]:
+) -> tuple[types.Demonstrations, list[types.Trajectory]]:
     """Runs a scripted expert in the policy's observation format (conditioner included).
 
     ``expert_factory(environment)`` returns an object with ``reset(timestep)`` and
@@ -38,10 +38,10 @@ def record_demonstrations(
         acting.ScriptedActorFactory(expert_factory, action_noise=action_noise),
         conditioner_factory,
     )
-    source = core.StaticVariableSource({"policy": {}, "version": 0})
+    source = variable_utils.StaticVariableSource({"policy": {}, "version": 0})
     worker = workers.EpisodeWorker(spec, source)
     trajectories = [worker.run_episode(seed) for seed in episode_seeds]
-    return core.Demonstrations.from_trajectories(trajectories), trajectories
+    return types.Demonstrations.from_trajectories(trajectories), trajectories
 
 
 @functools.partial(jax.jit, static_argnums=(0, 5, 6, 7, 8))
@@ -92,7 +92,7 @@ def standardize_inputs(policy_params, observations, std_floor: float = 1e-2):
 def behaviour_cloning(
     networks: networks_lib.NPGNetworks,
     policy_params,
-    demonstrations: core.Demonstrations,
+    demonstrations: types.Demonstrations,
     *,
     seed: int,
     epochs: int = 5,

@@ -29,7 +29,7 @@ from absl import logging
 from jax.flatten_util import ravel_pytree
 
 from tdrl_suite import atomic
-from tdrl_suite.agents import core
+from tdrl_suite.agents import interfaces, types
 from tdrl_suite.agents.npg import dapg
 from tdrl_suite.agents.npg import networks as networks_lib
 from tdrl_suite.agents.npg.natural_gradient import (
@@ -277,7 +277,7 @@ def _jitted_functions(networks, config: UpdateConfig):
 # ----------------------------------------------------------------------------
 
 
-class NPGLearner(core.Learner):
+class NPGLearner(interfaces.Learner):
     """Holds the NPG state, checks batches are on-policy and serves parameters."""
 
     VARIABLE_NAMES = ("policy", "value", "version")
@@ -289,7 +289,7 @@ class NPGLearner(core.Learner):
         seed: int,
         update_config: UpdateConfig,
         max_kl_factor: float,
-        demonstrations: core.Demonstrations | None = None,
+        demonstrations: types.Demonstrations | None = None,
         demo_weight_initial: float = 0.1,
         demo_weight_decay: float = 0.95,
     ):
@@ -301,7 +301,7 @@ class NPGLearner(core.Learner):
         self._state = init(jax.random.PRNGKey(seed))
         self._version = 0
         if demonstrations is None:
-            demonstrations = core.Demonstrations(
+            demonstrations = types.Demonstrations(
                 np.zeros((0, networks.observation_size), np.float32),
                 np.zeros((0, networks.action_size), np.float32),
             )
@@ -323,7 +323,7 @@ class NPGLearner(core.Learner):
     def state(self) -> LearnerState:
         return self._state
 
-    def step(self, batch: core.Batch) -> dict:
+    def step(self, batch: types.Batch) -> dict:
         if batch.version != self._version:
             raise ValueError(
                 f"off-policy batch: trajectories from version {batch.version}, "
@@ -369,7 +369,7 @@ class NPGLearner(core.Learner):
         self._version += 1
         return metrics
 
-    def behaviour_clone(self, demonstrations: core.Demonstrations, **settings) -> dict:
+    def behaviour_clone(self, demonstrations: types.Demonstrations, **settings) -> dict:
         """DAPG's initialisation: fits the policy mean to demonstrations before any update.
 
         ``settings`` are `dapg.behaviour_cloning`'s (epochs, batch size, learning rate,

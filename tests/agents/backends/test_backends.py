@@ -10,7 +10,7 @@ import jax
 import numpy as np
 import pytest
 
-from tdrl_suite.agents import backends, core, workers
+from tdrl_suite.agents import backends, environment_loop, variable_utils, workers
 from tdrl_suite.agents.backends import local
 from tdrl_suite.agents.npg import NPGActorFactory, NPGConfig, networks as networks_lib, train
 
@@ -22,7 +22,7 @@ SPEC = workers.WorkerSpec(
 def _source(version, seed=0):
     nets = networks_lib.make_networks(5, 1, last_layer_scale=1.0)
     params, _ = networks_lib.init_params(nets, jax.random.PRNGKey(seed))
-    return core.StaticVariableSource({"policy": params, "version": version})
+    return variable_utils.StaticVariableSource({"policy": params, "version": version})
 
 
 def _assert_same(trajectories, expected):
@@ -42,8 +42,8 @@ def test_unknown_backend_and_start_method_fail():
 
 
 def test_multiprocess_matches_local_and_recovers_from_killed_actor():
-    seeds = core.episode_seeds(0, 0, 6)
-    many_seeds = core.episode_seeds(0, 1, 160)  # Long enough to be mid-collection at the kill.
+    seeds = environment_loop.episode_seeds(0, 0, 6)
+    many_seeds = environment_loop.episode_seeds(0, 1, 160)  # Long enough to be mid-collection at the kill.
     first, second = _source(version=0), _source(version=1, seed=1)
     in_process = local.LocalSampler(SPEC)
     expected_first = in_process.collect(first, seeds)
@@ -87,7 +87,7 @@ def _ray_sampler(num_workers):
 
 
 def test_one_ray_actor_on_a_real_local_cluster_matches_local():
-    seeds, source = core.episode_seeds(0, 0, 3), _source(version=0)
+    seeds, source = environment_loop.episode_seeds(0, 0, 3), _source(version=0)
     expected = local.LocalSampler(SPEC).collect(source, seeds)
     with _ray_sampler(1) as sampler:
         _assert_same(sampler.collect(source, seeds), expected)
@@ -96,7 +96,7 @@ def test_one_ray_actor_on_a_real_local_cluster_matches_local():
 
 @pytest.mark.slow
 def test_ray_matches_local_and_recovers_from_killed_actor():
-    seeds, source = core.episode_seeds(0, 0, 6), _source(version=0)
+    seeds, source = environment_loop.episode_seeds(0, 0, 6), _source(version=0)
     expected = local.LocalSampler(SPEC).collect(source, seeds)
     with _ray_sampler(2) as sampler:
         _assert_same(sampler.collect(source, seeds), expected)

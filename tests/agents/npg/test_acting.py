@@ -4,7 +4,7 @@ import jax
 import numpy as np
 import pytest
 
-from tdrl_suite.agents import core, workers
+from tdrl_suite.agents import flattening, interfaces, variable_utils, workers
 from tdrl_suite.agents.npg import NPGActorFactory, dapg, networks as networks_lib, policy_forward
 
 
@@ -47,7 +47,7 @@ def test_numpy_forward_matches_flax():
     assert layout == jax.tree.map(np.shape, numpy_params)
 
 
-class _CartStartConditioner(core.EpisodeConditioner):
+class _CartStartConditioner(interfaces.EpisodeConditioner):
     """Features: the cart's initial position and a seeded draw; logs both."""
 
     feature_size = 2
@@ -63,10 +63,10 @@ class _CartStartConditioner(core.EpisodeConditioner):
 
 def _worker(conditioner_factory=None):
     environment_factory = workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=0.5)
-    size = core.flat_observation_size(environment_factory(0).observation_spec())
+    size = flattening.flat_observation_size(environment_factory(0).observation_spec())
     size += 0 if conditioner_factory is None else conditioner_factory.feature_size
     params = random_policy_params(size, 1, np.random.default_rng(0))
-    source = core.StaticVariableSource({"policy": params, "version": 4})
+    source = variable_utils.StaticVariableSource({"policy": params, "version": 4})
     spec = workers.WorkerSpec(environment_factory, NPGActorFactory(), conditioner_factory)
     return workers.EpisodeWorker(spec, source)
 

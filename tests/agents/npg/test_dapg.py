@@ -6,7 +6,7 @@ import jax
 import numpy as np
 import pytest
 
-from tdrl_suite.agents import core, workers
+from tdrl_suite.agents import types, variable_utils, workers
 from tdrl_suite.agents.npg import (
     NPGActorFactory, NPGBuilder, NPGConfig, policy_forward, record_demonstrations, train)
 
@@ -89,7 +89,7 @@ def test_noisy_demonstrations_execute_noise_and_record_clean_expert_actions():
 
 
 def _deterministic_return(learner, seeds):
-    source = core.StaticVariableSource(
+    source = variable_utils.StaticVariableSource(
         {"policy": learner.get_variables(["policy"])[0], "version": 0}
     )
     worker = workers.EpisodeWorker(workers.WorkerSpec(FACTORY, NPGActorFactory(True)), source)
@@ -116,7 +116,7 @@ def test_behaviour_cloning_then_dapg_with_decaying_demo_weight():
 def test_demo_term_pulls_policy_towards_demonstrations():
     rng = np.random.default_rng(0)
     observations = rng.normal(size=(256, 4)).astype(np.float32)
-    demonstrations = core.Demonstrations(observations, np.tanh(observations[:, :2]) * 0.5)
+    demonstrations = types.Demonstrations(observations, np.tanh(observations[:, :2]) * 0.5)
     batch = random_batch(None, np.random.default_rng(1))
     likelihoods = []
     for weight in (0.0, 1.0):
@@ -138,7 +138,7 @@ def test_cloning_standardises_inputs_with_a_floor_and_cosine_decay_fits_closer()
     observations = rng.normal(size=(2048, 4)).astype(np.float32)
     observations[:, 3] = 0.5 + 1e-3 * observations[:, 3]  # A feature the expert barely moves.
     noise = 0.3 * rng.normal(size=(2048, 2)).astype(np.float32)  # Keeps minibatch gradients noisy.
-    demonstrations = core.Demonstrations(observations, np.tanh(observations[:, :2]) + noise)
+    demonstrations = types.Demonstrations(observations, np.tanh(observations[:, :2]) + noise)
     builder = NPGBuilder(NPGConfig(max_episode_steps=20, bc_epochs=0))
     networks = builder.make_networks(4, 2)
     losses = {}
@@ -160,7 +160,7 @@ def test_cloning_standardises_inputs_with_a_floor_and_cosine_decay_fits_closer()
 
 
 def test_demonstrations_must_match_policy_sizes():
-    bad = core.Demonstrations(np.zeros((64, 4), np.float32), np.zeros((64, 1), np.float32))
+    bad = types.Demonstrations(np.zeros((64, 4), np.float32), np.zeros((64, 1), np.float32))
     with pytest.raises(ValueError, match="sizes"):
         train(FACTORY, NPGConfig(num_trajectories=1, max_episode_steps=200), num_iterations=1,
               demonstrations=bad)
@@ -187,7 +187,7 @@ def test_cloning_a_few_scripted_demonstrations_beats_the_untrained_policy_on_rel
     returns = {}
     for name, learner in (("untrained", untrained), ("cloned", cloned)):
         spec = workers.WorkerSpec(factory, NPGActorFactory(deterministic=True))
-        worker = workers.EpisodeWorker(spec, core.StaticVariableSource(
+        worker = workers.EpisodeWorker(spec, variable_utils.StaticVariableSource(
             {"policy": learner.get_variables(["policy"])[0], "version": 0}))
         returns[name] = np.array([worker.run_episode(seed).rewards.sum() for seed in range(500, 510)])
     # Measured: untrained -7.5 ... -1.8; cloned median 49, eight of ten above the

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from jax.flatten_util import ravel_pytree
 
-from tdrl_suite.agents import core
+from tdrl_suite.agents import types
 from tdrl_suite.agents.npg import NPGBuilder, NPGConfig
 
 
@@ -19,9 +19,9 @@ def random_batch(learner, rng, num=8, horizon=20, obs_dim=4, act_dim=2, version=
         actions = rng.normal(size=(length, act_dim)).astype(np.float32)
         rewards = (actions[:, 0] + observations[:-1, 0]).astype(np.float32)  # Learnable signal.
         trajectories.append(
-            core.Trajectory(observations, actions, rewards, i % 3 == 0, version, i, {})
+            types.Trajectory(observations, actions, rewards, i % 3 == 0, version, i, {})
         )
-    return core.Batch.from_trajectories(trajectories, horizon)
+    return types.Batch.from_trajectories(trajectories, horizon)
 
 
 def _learner(**overrides):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from tdrl_suite.agents import core, workers
+from tdrl_suite.agents import environment_loop, workers
 from tdrl_suite.agents.npg import NPGConfig, train
 
 FACTORY = workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=2.0)  # 200 steps
@@ -13,7 +13,7 @@ def _random_policy_return(seeds):
     spec = environment.action_spec()
     returns = []
     for seed in seeds:
-        core.reseed_environment(environment, seed)
+        environment_loop.reseed_environment(environment, seed)
         rng = np.random.default_rng(seed)
         timestep, total = environment.reset(), 0.0
         while not timestep.last():
@@ -33,7 +33,7 @@ LEARNED_RETURN = 185.0
 def test_npg_balances_cartpole_close_to_the_maximum_return():
     config = NPGConfig(num_trajectories=20, max_episode_steps=200)
     learner, history = train(FACTORY, config, num_iterations=20, seed=0)
-    random_mean, random_std = _random_policy_return(core.episode_seeds(0, 99, 20))
+    random_mean, random_std = _random_policy_return(environment_loop.episode_seeds(0, 99, 20))
     final = np.mean([m["episode_return_mean"] for m in history[-2:]])
     assert final > LEARNED_RETURN, (final, [m["episode_return_mean"] for m in history])
     assert history[0]["episode_return_mean"] < random_mean + random_std

@@ -1,0 +1,64 @@
+"""The loop that runs an actor's episodes, and the per-episode seeds that make them reproducible."""
+
+import time
+
+import dm_env
+import numpy as np
+
+from tdrl_suite.agents import interfaces
+
+
+class EnvironmentLoop:
+    """Runs episodes of an actor in an environment (Acme's ``EnvironmentLoop``)."""
+
+    def __init__(self, environment: dm_env.Environment, actor: interfaces.Actor):
+        self._environment = environment
+        self._actor = actor
+
+    def run_episode(self) -> dict:
+        """One episode; returns its return, length and steps per second."""
+        start = time.perf_counter()
+        timestep = self._environment.reset()
+        self._actor.observe_first(timestep)
+        episode_return, length = 0.0, 0
+        while not timestep.last():
+            action = self._actor.select_action(timestep.observation)
+            timestep = self._environment.step(action)
+            self._actor.observe(action, timestep)
+            episode_return += float(timestep.reward or 0.0)
+            length += 1
+        elapsed = time.perf_counter() - start
+        return {
+            "episode_return": episode_return,
+            "episode_length": length,
+            "steps_per_second": length / max(elapsed, 1e-9),
+        }
+
+    def run(self, num_episodes: int) -> list[dict]:
+        return [self.run_episode() for _ in range(num_episodes)]
+
+
+def reseed_environment(environment: dm_env.Environment, seed: int) -> bool:
+    """Reseeds a dm_control environment's episode randomness in place.
+
+    Returns False for environments whose random state is unknown, so that a
+    caller can rebuild them from a seeded factory instead.
+    """
+    random_state = getattr(environment, "random_state", None)  # composer
+    if random_state is None:
+        random_state = getattr(getattr(environment, "task", None), "random", None)  # suite
+    if not isinstance(random_state, np.random.RandomState):
+        return False
+    random_state.seed(int(seed) % 2**32)
+    return True
+
+
+def episode_seeds(seed: int, iteration: int, count: int) -> np.ndarray:
+    """The seeds of one iteration's episodes: fixed by (seed, iteration) alone.
+
+    Each episode's randomness derives from its own seed, so results do not depend
+    on which actor runs it.
+    """
+    if count <= 0:
+        raise ValueError(f"count must be positive, got {count}")
+    return np.random.SeedSequence([seed, iteration]).generate_state(count, np.uint32)
