@@ -25,7 +25,7 @@ import numpy as np
 from absl import app, flags
 from matplotlib.figure import Figure
 
-from launch import metrics
+from tdrl_suite.experiments import metrics
 
 REPOSITORY = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LEARNERS = {"npg": ("NPG (tdrl_suite)", "tab:blue"), "trpo": ("TRPO (sb3-contrib)", "tab:orange")}

@@ -18,8 +18,8 @@ import sys
 import numpy as np
 from absl import app, flags
 
-from launch import config as config_lib
-from launch import evaluate, metrics
+from tdrl_suite.experiments import config as config_lib
+from tdrl_suite.experiments import metrics, run_experiment
 
 _SWEEP_DIR = flags.DEFINE_string("sweep_dir", os.path.join("runs", "sweep"), "A launch.sweep directory.")
 _OUTPUT_DIR = flags.DEFINE_string("output_dir", None, "Where to write the report (default: sweep_dir).")
@@ -34,7 +34,7 @@ def collect_runs(sweep_dir: str) -> list[dict]:
     runs = []
     for name in sorted(os.listdir(sweep_dir)):
         workdir = os.path.join(sweep_dir, name)
-        eval_path = os.path.join(workdir, evaluate.EVAL_FILE)
+        eval_path = os.path.join(workdir, run_experiment.EVAL_FILE)
         if not (os.path.exists(os.path.join(workdir, config_lib.CONFIG_FILE)) and os.path.exists(eval_path)):
             continue
         run_config, _ = config_lib.load_config(workdir)

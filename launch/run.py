@@ -7,7 +7,7 @@
     python -m launch.run --task=dmc:cartpole-swingup --env_steps=300000 --horizon=1000
 
 Re-running the same command resumes from the newest checkpoint in the workdir.
-Flags left unset take the preset's value (``launch.config.PRESET_VALUES``); the learner
+Flags left unset take the preset's value (``tdrl_suite.experiments.config.PRESET_VALUES``); the learner
 starts from the agent's recipe (``tdrl_suite.agents.npg.RECIPES``) and every one of its
 ``NPGConfig`` fields can be set as ``--config.<field>=<value>`` (or in a ``--flagfile``).
 """
@@ -19,9 +19,9 @@ import typing
 
 from absl import app, flags
 
-from launch import checkpointing, config as config_lib, console
-from launch import experiment
+from launch import console
 from tdrl_suite.agents.npg import config as npg_config_lib
+from tdrl_suite.experiments import checkpointing, config as config_lib, run_experiment
 
 
 
@@ -131,7 +131,7 @@ def iterations_within(env_steps: int, batch_steps: int, demonstration_steps: int
     return iterations
 
 
-def run_config_from_flags() -> config_lib.RunConfig:
+def run_config_from_flags() -> config_lib.ExperimentConfig:
     """The run's config: flags as given, the preset's values for those left unset."""
     if _TASK.value is None:
         from tdrl_suite import tasks
@@ -168,7 +168,7 @@ def run_config_from_flags() -> config_lib.RunConfig:
         values["num_iterations"] = iterations_within(
             _ENV_STEPS.value, values["num_episodes"] * values["horizon"],
             demonstrations * values["horizon"])
-    recipe_run = config_lib.RunConfig(  # Checks the run's own flags; npg: the agent's recipe.
+    recipe_run = config_lib.ExperimentConfig(  # Checks the run's own flags; npg: the agent's recipe.
         task=_TASK.value, agent=agent, seed=_SEED.value, reward=reward,
         num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,
         preset=_PRESET.value, **values)
@@ -186,7 +186,7 @@ def main(argv):
     try:
         run_config = run_config_from_flags()
         workdir = _WORKDIR.value or config_lib.default_workdir(run_config)
-        last = experiment.run(run_config, workdir, overwrite=_OVERWRITE.value,
+        last = run_experiment.run(run_config, workdir, overwrite=_OVERWRITE.value,
                               log=lambda line: print(line, flush=True))
         if last.get("eval_success_rate") is not None:
             print(f"{workdir}: eval success {100 * last['eval_success_rate']:.1f}% over "

@@ -17,9 +17,9 @@ import sys
 
 from absl import app, flags
 
-from launch import agents, environments, evaluate
-from launch import config as config_lib
 from tdrl_suite import tasks
+from tdrl_suite.experiments import agent_setup, environments, run_experiment
+from tdrl_suite.experiments import config as config_lib
 
 _TASKS = flags.DEFINE_list("tasks", ["all"], "Tasks, or 'all' for the six Relocate objects.")
 _AGENTS = flags.DEFINE_list("agents", ["tdrl", "npg"], f"Agents among {', '.join(config_lib.AGENTS)}.")
@@ -51,7 +51,7 @@ class Cell:
 
     def finished(self) -> bool:
         """Evaluated with enough episodes at the final iteration."""
-        path = os.path.join(self.workdir, evaluate.EVAL_FILE)
+        path = os.path.join(self.workdir, run_experiment.EVAL_FILE)
         if not os.path.exists(path):
             return False
         with open(path) as f:
@@ -102,8 +102,8 @@ def make_grid(task_names, agent_names, num_seeds, sweep_dir, preset, overrides,
     for task in task_names:
         for agent in agent_names:
             reward = None if task.startswith(config_lib.DMC_PREFIX) else config_lib.AGENT_REWARDS[agent]
-            agents.make_agent(config_lib.RunConfig(task=task, agent=agent, seed=0, reward=reward,
-                                                   preset=preset, **values))
+            agent_setup.make_agent(config_lib.ExperimentConfig(
+                task=task, agent=agent, seed=0, reward=reward, preset=preset, **values))
             for seed in range(num_seeds):
                 run_args = (f"--task={task}", f"--agent={agent}", f"--seed={seed}",
                             f"--preset={preset}", *(f"--{k}={v}" for k, v in sorted(values.items())))

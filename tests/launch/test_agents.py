@@ -8,7 +8,7 @@ import re
 import imageio.v3 as iio
 import numpy as np
 
-from launch import config as config_lib, metrics, video
+from tdrl_suite.experiments import config as config_lib, metrics, video
 from tests.launch.conftest import launch
 
 ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--config.num_demonstrations=2",
@@ -48,7 +48,7 @@ def test_each_agent_starts_from_its_named_recipe_at_the_run_budget():
     from tdrl_suite.agents import npg
 
     def npg_config(agent, **kwargs):
-        return config_lib.RunConfig(
+        return config_lib.ExperimentConfig(
             task="relocate_apple", agent=agent, seed=0, num_iterations=1, num_episodes=2, horizon=20,
             reward="pose", **kwargs).npg
 

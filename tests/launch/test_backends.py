@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from launch import metrics
+from tdrl_suite.experiments import metrics
 from tests.launch.conftest import launch
 
 ARGS = ["--task=dmc:cartpole-balance", "--num_iterations=3", "--num_episodes=4", "--horizon=30",

@@ -8,7 +8,7 @@ import shutil
 
 import imageio.v3 as iio
 
-from launch import evaluation
+from tdrl_suite.experiments import evaluation
 from tests.launch.conftest import TINY_OVERRIDES, launch
 
 

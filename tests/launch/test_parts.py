@@ -9,7 +9,8 @@ import jax
 import numpy as np
 import pytest
 
-from launch import checkpointing, environments, evaluation, metrics, report, video
+from launch import report
+from tdrl_suite.experiments import checkpointing, environments, evaluation, metrics, video
 from tdrl_suite.agents import npg
 
 
@@ -86,9 +87,9 @@ def test_restore_names_every_damaged_file_when_none_validates(tmp_path, learner)
 
 
 def test_a_config_of_an_older_layout_is_refused_by_name(tmp_path):
-    from launch import config as config_lib
+    from tdrl_suite.experiments import config as config_lib
 
-    run = config_lib.RunConfig(task="relocate_apple", agent="tdrl", seed=0, num_iterations=1,
+    run = config_lib.ExperimentConfig(task="relocate_apple", agent="tdrl", seed=0, num_iterations=1,
                                num_episodes=2, horizon=20, reward="pose")
     config_lib.save_config(str(tmp_path), run)
     assert config_lib.load_config(str(tmp_path))[0] == run

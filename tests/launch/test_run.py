@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from tensorboardX.proto import event_pb2
 
-from launch import checkpointing, config as config_lib, metrics
+from tdrl_suite.experiments import checkpointing, config as config_lib, metrics
 from tests.launch.conftest import REPO_ROOT, TINY_OVERRIDES, launch, tiny_run_args
 
 
@@ -127,7 +127,7 @@ def test_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupte
     # The uninterrupted reference run goes into a workdir holding another run's config:
     # refused, then replaced with --overwrite.
     reference = str(tmp_path / "reference")
-    other = config_lib.RunConfig(task="dmc:cartpole-balance", agent="npg", seed=5,
+    other = config_lib.ExperimentConfig(task="dmc:cartpole-balance", agent="npg", seed=5,
                                  num_iterations=12, num_episodes=4, horizon=50, reward=None)
     config_lib.save_config(reference, other)
     refused = launch("run", *DMC_ARGS, f"--workdir={reference}")

@@ -1,4 +1,5 @@
-"""One training run in a workdir: build, resume, train, checkpoint, evaluate, film.
+"""One training run in a workdir: build, resume, train, checkpoint, evaluate, film;
+and the final evaluation of its newest checkpoint.
 
 Re-running the same config in the same workdir resumes from the newest
 checkpoint: learner parameters, value optimizer and RNG key come back through
@@ -7,29 +8,34 @@ so the resumed run continues the same sequence. NPG keeps no observation
 normaliser (the value inputs are clipped, not normalised), so there is none to save.
 """
 
+import csv
+import dataclasses
 import os
 import shutil
 import time
 from collections.abc import Callable
 
-from launch import agents, checkpointing, environments, evaluation, metrics
-from launch import config as config_lib
 from tdrl_suite.agents import npg
+from tdrl_suite.experiments import agent_setup, checkpointing, environments, evaluation, metrics
+from tdrl_suite.experiments import config as config_lib
 
 CHECKPOINT_DIR = "checkpoints"
 VIDEO_DIR = "videos"
 DEMONSTRATIONS_FILE = "demonstrations.npz"
+EVAL_FILE = "eval.json"
+EPISODES_FILE = "eval_episodes.csv"
+EVAL_VIDEO_FILE = "eval.mp4"
 RUN_FILES = (config_lib.CONFIG_FILE, metrics.METRICS_FILE, metrics.TENSORBOARD_DIR,
-             CHECKPOINT_DIR, VIDEO_DIR, DEMONSTRATIONS_FILE, "eval.json", "eval_episodes.csv",
-             "eval.mp4")
-TRAINING_EVALUATION_STREAM = 2**32 - 1  # launch.evaluate draws from streams 0, 1, ... (its --seed).
+             CHECKPOINT_DIR, VIDEO_DIR, DEMONSTRATIONS_FILE, EVAL_FILE, EPISODES_FILE,
+             EVAL_VIDEO_FILE)
+TRAINING_EVALUATION_STREAM = 2**32 - 1  # evaluate_workdir draws from streams 0, 1, ... (its seed).
 
 
 class WorkdirConflict(config_lib.UsageError):
     """The workdir holds a run with a different config."""
 
 
-def prepare_workdir(workdir: str, run_config: config_lib.RunConfig, overwrite: bool):
+def prepare_workdir(workdir: str, run_config: config_lib.ExperimentConfig, overwrite: bool):
     """Refuses a workdir holding a different run (unless ``overwrite``); writes the config."""
     if os.path.exists(os.path.join(workdir, config_lib.CONFIG_FILE)):
         saved = config_lib.load_config(workdir)
@@ -51,8 +57,8 @@ def prepare_workdir(workdir: str, run_config: config_lib.RunConfig, overwrite: b
     config_lib.save_config(workdir, run_config)
 
 
-def build_learner(run_config: config_lib.RunConfig, setup: agents.AgentSetup, environment_factory,
-                  demonstrations=None):
+def build_learner(run_config: config_lib.ExperimentConfig, setup: agent_setup.AgentSetup,
+                  environment_factory, demonstrations=None):
     """A freshly initialised learner for the run (restore a checkpoint into it to resume).
 
     With demonstrations it is a DAPG learner, behaviour-cloned at construction.
@@ -68,7 +74,7 @@ def latest_learner(workdir: str):
     The learner is built without demonstrations: acting needs only its parameters.
     """
     run_config, _ = config_lib.load_config(workdir)
-    setup = agents.make_agent(run_config)
+    setup = agent_setup.make_agent(run_config)
     factory = environments.make_environment_factory(
         run_config.task, run_config.reward, run_config.horizon)
     learner = build_learner(run_config, setup, factory)
@@ -78,10 +84,10 @@ def latest_learner(workdir: str):
     return run_config, setup, factory, learner
 
 
-def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
+def run(run_config: config_lib.ExperimentConfig, workdir: str, overwrite: bool = False,
         log: Callable[[str], None] = print) -> dict:
     """Trains up to ``run_config.num_iterations``; returns the last iteration's row."""
-    setup = agents.make_agent(run_config)
+    setup = agent_setup.make_agent(run_config)
     factory = environments.make_environment_factory(
         run_config.task, run_config.reward, run_config.horizon)
     prepare_workdir(workdir, run_config, overwrite)
@@ -95,7 +101,7 @@ def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
         if latest["iteration"] >= run_config.num_iterations:
             log(f"{workdir} is complete: iteration {latest['iteration']} of {run_config.num_iterations}")
             return latest
-    demonstrations = agents.load_or_record_demonstrations(
+    demonstrations = agent_setup.load_or_record_demonstrations(
         setup, factory, run_config.seed, os.path.join(workdir, DEMONSTRATIONS_FILE))
     learner = build_learner(run_config, setup, factory, demonstrations)
     state = checkpoints.restore_latest(learner) or {
@@ -118,6 +124,37 @@ def run(run_config: config_lib.RunConfig, workdir: str, overwrite: bool = False,
         loop.writer.close()
     return loop.last_row
 
+
+def evaluate_workdir(workdir: str, episodes: int, seed: int = 0, video_episodes: int = 0) -> dict:
+    """Evaluates the newest checkpoint in ``workdir``; writes and returns its summary.
+
+    Writes ``EVAL_FILE``, ``EPISODES_FILE`` and, with ``video_episodes``, ``EVAL_VIDEO_FILE``.
+    """
+    if episodes < 1:
+        raise config_lib.UsageError(f"--episodes must be at least 1, got {episodes}")
+    if not 0 <= seed < TRAINING_EVALUATION_STREAM:
+        raise config_lib.UsageError(f"--seed must lie in [0, 2**32 - 1), got {seed}")
+    if video_episodes < 0:
+        raise config_lib.UsageError(f"--video_episodes must not be negative, got {video_episodes}")
+    if not os.path.exists(os.path.join(workdir, config_lib.CONFIG_FILE)):
+        raise config_lib.UsageError(f"{workdir!r} holds no run (no {config_lib.CONFIG_FILE})")
+    run_config, setup, factory, learner = latest_learner(workdir)
+    exclude = evaluation.training_seeds(run_config.seed, run_config.num_iterations,
+                                        run_config.num_episodes)
+    seeds = evaluation.evaluation_seeds(run_config.seed, episodes, exclude, stream=seed)
+    (policy,) = learner.get_variables(["policy"])
+    evaluator = evaluation.PolicyEvaluator(factory, setup.conditioner_factory)
+    results, clip = evaluator(policy, seeds, video_episodes=min(video_episodes, episodes))
+    with open(os.path.join(workdir, EPISODES_FILE), "w", newline="") as f:
+        fields = [field.name for field in dataclasses.fields(evaluation.EpisodeResult)]
+        writer = csv.DictWriter(f, fields)
+        writer.writeheader()
+        writer.writerows(dataclasses.asdict(result) for result in results)
+    if clip is not None:
+        clip.write(os.path.join(workdir, EVAL_VIDEO_FILE))
+    summary = dict(evaluation.summarize(results), iteration=learner.version, seed=seed)
+    config_lib.write_json_atomically(os.path.join(workdir, EVAL_FILE), summary)
+    return summary
 
 class _TrainingLoop:
     """What happens after each learner update: metrics, evaluation, video, checkpoint."""

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from launch.config import RunConfig, UsageError
+from tdrl_suite.experiments.config import ExperimentConfig, UsageError
 from tdrl_suite import atomic
 from tdrl_suite.agents import Demonstrations, npg
 
@@ -21,7 +21,7 @@ DEMONSTRATION_STREAM = 0xDE30  # Separates demonstration seeds from training's (
 
 @dataclasses.dataclass(frozen=True)
 class AgentSetup:
-    """What ``launch`` builds an agent from.
+    """What an experiment builds its agent from.
 
     Attributes:
       npg_config: the learner's configuration (demonstration settings included).
@@ -32,7 +32,7 @@ class AgentSetup:
     conditioner_factory: Callable | None = None
 
 
-def make_agent(config: RunConfig) -> AgentSetup:
+def make_agent(config: ExperimentConfig) -> AgentSetup:
     """The agent of ``config``."""
     if config.agent != "npg" and config.is_dmc:
         raise UsageError(

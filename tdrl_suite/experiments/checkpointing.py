@@ -16,7 +16,7 @@ import tempfile
 
 from absl import logging
 
-from launch.config import write_json_atomically
+from tdrl_suite.experiments.config import write_json_atomically
 
 LEARNER_FILE = "learner.msgpack"
 STATE_FILE = "state.json"

@@ -1,6 +1,6 @@
 """The configuration of one training run: presets, validation, JSON in the workdir.
 
-Flags become a ``RunConfig`` in ``launch.run``; everything after that reads the
+Flags become an ``ExperimentConfig`` in ``launch.run``; everything after that reads the
 config, never flags. ``RESULT_FIELDS`` and the learner's ``NPGConfig`` decide whether
 an existing workdir holds "the same run": changing any of them in a workdir is refused
 unless overwritten, while the rest (budget, cadence, where episodes run) may change on
@@ -43,7 +43,7 @@ CONFIG_FILE = "config.json"
 
 
 @dataclasses.dataclass(frozen=True)
-class RunConfig:
+class ExperimentConfig:
     """One training run.
 
     Attributes:
@@ -134,7 +134,7 @@ class RunConfig:
         return f"{self.task.replace(':', '-')}_{self.agent}_{self.seed}"
 
 
-def default_workdir(config: RunConfig) -> str:
+def default_workdir(config: ExperimentConfig) -> str:
     return os.path.join("runs", config.run_name())
 
 
@@ -145,31 +145,32 @@ def write_json_atomically(path: str, payload: dict):
         f.write("\n")
 
 
-def agent_config_dict(config: RunConfig) -> dict:
+def agent_config_dict(config: ExperimentConfig) -> dict:
     """The learner config as it reads back from JSON (tuples become lists)."""
     return json.loads(json.dumps(dataclasses.asdict(config.npg)))
 
 
-def save_config(workdir: str, config: RunConfig):
+def save_config(workdir: str, config: ExperimentConfig):
     write_json_atomically(
         os.path.join(workdir, CONFIG_FILE),
         {"run": config.run_fields(), "agent": agent_config_dict(config)},
     )
 
 
-def load_config(workdir: str) -> tuple[RunConfig, dict]:
+def load_config(workdir: str) -> tuple[ExperimentConfig, dict]:
     """(run config, agent config dict) of the run in ``workdir``."""
     path = os.path.join(workdir, CONFIG_FILE)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path} does not exist: {workdir!r} holds no training run")
     with open(path) as f:
         payload = json.load(f)
-    known = {f.name for f in dataclasses.fields(RunConfig)} - {"npg"}
+    known = {f.name for f in dataclasses.fields(ExperimentConfig)} - {"npg"}
     unknown = sorted(set(payload["run"]) - known)
     if unknown:
         raise UsageError(f"{path} was written by another version of launch.run: unknown run fields "
                          f"{unknown} (learner settings now live under 'agent'); rerun it in a new workdir")
-    return RunConfig(**payload["run"], npg=npg_config_from_dict(payload["agent"])), payload["agent"]
+    npg = npg_config_from_dict(payload["agent"])
+    return ExperimentConfig(**payload["run"], npg=npg), payload["agent"]
 
 
 def npg_config_from_dict(values: dict) -> NPGConfig:
@@ -182,7 +183,8 @@ def npg_config_from_dict(values: dict) -> NPGConfig:
                         for name, value in values.items()})
 
 
-def config_differences(saved: tuple[RunConfig, dict], wanted: tuple[RunConfig, dict]) -> list[str]:
+def config_differences(saved: tuple[ExperimentConfig, dict],
+                       wanted: tuple[ExperimentConfig, dict]) -> list[str]:
     """``name: saved -> wanted`` for each result field or agent setting that differs."""
     (saved_run, saved_agent), (wanted_run, wanted_agent) = saved, wanted
     differences = [

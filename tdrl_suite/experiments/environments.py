@@ -9,7 +9,7 @@ import dataclasses
 
 import dm_env
 
-from launch.config import DMC_PREFIX, UsageError
+from tdrl_suite.experiments.config import DMC_PREFIX, UsageError
 from tdrl_suite import tasks
 from tdrl_suite.agents import SuiteEnvironmentFactory
 

@@ -10,9 +10,9 @@ import dataclasses
 import dm_env
 import numpy as np
 
-from launch import environments, video
 from tdrl_suite.agents import StaticVariableSource, VariableClient, episode_seeds, reseed_environment
 from tdrl_suite.agents.npg import NPGActorFactory
+from tdrl_suite.experiments import environments, video
 
 EVALUATION_STREAM = 0xE7A1  # Separates the evaluation seed stream from training's (seed, iteration).
 
