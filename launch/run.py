@@ -7,9 +7,11 @@
     python -m launch.run --task=dmc:cartpole-swingup --env_steps=300000 --horizon=1000
 
 Re-running the same command resumes from the newest checkpoint in the workdir.
-Flags left unset take the preset's value (``tdrl_suite.experiments.config.PRESET_VALUES``); the learner
-starts from the agent's recipe (``tdrl_suite.agents.npg.RECIPES``) and every one of its
-``NPGConfig`` fields can be set as ``--config.<field>=<value>`` (or in a ``--flagfile``).
+Flags left unset take the preset's value (``tdrl_suite.experiments.config.PRESET_VALUES``);
+the learner starts from the agent's recipe (``tdrl_suite.agents.npg.RECIPES``) and every one
+of its ``NPGConfig`` fields can be set as ``--config.<field>=<value>`` (or in a ``--flagfile``).
+The flags become an ``ExperimentConfig`` (``config.make_config``) that
+``tdrl_suite.experiments.run_experiment.run`` trains.
 """
 
 import dataclasses
@@ -92,22 +94,6 @@ CONFIG_PREFIX = "config."
 _CONFIG_FLAGS = _define_config_flags()
 
 
-def config_overrides() -> dict:
-    """The ``NPGConfig`` fields given as ``--config.<field>`` flags."""
-    overrides = {}
-    for name, holder in _CONFIG_FLAGS.items():
-        if holder.value is not None:
-            value = holder.value
-            if isinstance(value, list):
-                try:
-                    value = tuple(int(item) for item in value)
-                except ValueError as error:
-                    raise config_lib.UsageError(
-                        f"--{CONFIG_PREFIX}{name} takes comma-separated integers, got {value}") from error
-            overrides[name] = value
-    return overrides
-
-
 def parse_flags(argv: list[str]) -> list[str]:
     """absl's parsing, with a misspelt ``--config.<field>`` refused in one line (exit 2)."""
     try:
@@ -121,62 +107,20 @@ def parse_flags(argv: list[str]) -> list[str]:
         sys.exit(2)
 
 
-def iterations_within(env_steps: int, batch_steps: int, demonstration_steps: int) -> int:
-    """The most iterations of ``batch_steps`` that fit in ``env_steps`` after the demonstrations."""
-    iterations = (env_steps - demonstration_steps) // batch_steps
-    if iterations < 1:
-        raise config_lib.UsageError(
-            f"--env_steps={env_steps} leaves no iteration: the demonstrations take "
-            f"{demonstration_steps} steps and one iteration {batch_steps}")
-    return iterations
-
-
-def run_config_from_flags() -> config_lib.ExperimentConfig:
+def config_from_flags() -> config_lib.ExperimentConfig:
     """The run's config: flags as given, the preset's values for those left unset."""
     if _TASK.value is None:
         from tdrl_suite import tasks
 
         raise config_lib.UsageError(
             f"--task is required; valid tasks: {', '.join(tasks.ALL_TASKS)}, or dmc:<domain>-<task>")
-    if _PRESET.value not in config_lib.PRESETS:
-        raise config_lib.UsageError(
-            f"unknown preset {_PRESET.value!r}; valid presets: {', '.join(config_lib.PRESETS)}")
-    preset = config_lib.PRESET_VALUES[_PRESET.value]
-    values = {name: preset[name] if holder.value is None else holder.value
-              for name, holder in _PRESET_FLAGS.items()}
-    is_dmc = _TASK.value.startswith(config_lib.DMC_PREFIX)
-    agent = _AGENT.value or ("npg" if is_dmc else "tdrl_dapg")
-    if agent not in config_lib.AGENTS:
-        raise config_lib.UsageError(f"unknown agent {agent!r}; valid agents: {', '.join(config_lib.AGENTS)}")
-    reward = _REWARD.value
-    if reward is None and not is_dmc:
-        reward = config_lib.AGENT_REWARDS.get(agent)
-    overrides = config_overrides()
-    # The budget flags and their --config spellings are one setting; --config wins over a preset.
-    for flag, field in (("num_episodes", "num_trajectories"), ("horizon", "max_episode_steps")):
-        if field in overrides:
-            if _PRESET_FLAGS[flag].value not in (None, overrides[field]):
-                raise config_lib.UsageError(
-                    f"--{flag}={_PRESET_FLAGS[flag].value} and --{CONFIG_PREFIX}{field}="
-                    f"{overrides[field]} disagree; give one")
-            values[flag] = overrides[field]
-    if _ENV_STEPS.value is not None:
-        if _PRESET_FLAGS["num_iterations"].value is not None:
-            raise config_lib.UsageError("--env_steps and --num_iterations both set the budget; give one")
-        demonstrations = overrides.get(
-            "num_demonstrations", npg_config_lib.RECIPES[agent].num_demonstrations)
-        values["num_iterations"] = iterations_within(
-            _ENV_STEPS.value, values["num_episodes"] * values["horizon"],
-            demonstrations * values["horizon"])
-    recipe_run = config_lib.ExperimentConfig(  # Checks the run's own flags; npg: the agent's recipe.
-        task=_TASK.value, agent=agent, seed=_SEED.value, reward=reward,
-        num_actors=_NUM_ACTORS.value, backend=_BACKEND.value, ray_address=_RAY_ADDRESS.value,
-        preset=_PRESET.value, **values)
-    try:
-        npg = dataclasses.replace(recipe_run.npg, **overrides)
-    except ValueError as error:  # NPGConfig's own range checks.
-        raise config_lib.UsageError(str(error)) from error
-    return dataclasses.replace(recipe_run, npg=npg)
+    return config_lib.make_config(
+        _TASK.value, _AGENT.value, _SEED.value, _PRESET.value, _REWARD.value,
+        budget={name: holder.value for name, holder in _PRESET_FLAGS.items()},
+        npg_settings={name: holder.value for name, holder in _CONFIG_FLAGS.items()
+                      if holder.value is not None},
+        env_steps=_ENV_STEPS.value, num_actors=_NUM_ACTORS.value, backend=_BACKEND.value,
+        ray_address=_RAY_ADDRESS.value)
 
 
 def main(argv):
@@ -184,10 +128,10 @@ def main(argv):
     if len(argv) > 1:
         sys.exit(f"launch.run: error: unexpected arguments {argv[1:]}; flags look like --name=value")
     try:
-        run_config = run_config_from_flags()
+        run_config = config_from_flags()
         workdir = _WORKDIR.value or config_lib.default_workdir(run_config)
         last = run_experiment.run(run_config, workdir, overwrite=_OVERWRITE.value,
-                              log=lambda line: print(line, flush=True))
+                                  log=lambda line: print(line, flush=True))
         if last.get("eval_success_rate") is not None:
             print(f"{workdir}: eval success {100 * last['eval_success_rate']:.1f}% over "
                   f"{run_config.eval_episodes} held-out episodes after iteration {int(last['iteration'])} "

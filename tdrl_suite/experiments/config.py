@@ -134,6 +134,72 @@ class ExperimentConfig:
         return f"{self.task.replace(':', '-')}_{self.agent}_{self.seed}"
 
 
+def make_config(task: str, agent: str | None, seed: int, preset: str, reward: str | None,
+                budget: dict, npg_settings: dict, env_steps: int | None = None,
+                **run_settings) -> ExperimentConfig:
+    """An experiment from settings as ``launch.run``'s flags give them; None means unset.
+
+    Args:
+      agent: None: 'npg' for dm_control tasks, 'tdrl_dapg' for Relocate tasks.
+      reward: None: the agent's (``AGENT_REWARDS``) on Relocate tasks.
+      budget: values of the ``PRESET_VALUES`` fields; a None one takes the preset's.
+      npg_settings: ``NPGConfig`` fields over the agent's recipe; a list (of a
+        comma-separated flag) becomes a tuple of ints. num_trajectories and
+        max_episode_steps are one setting with num_episodes and horizon.
+      env_steps: a budget in environment steps, demonstrations included, instead of
+        num_iterations.
+      **run_settings: num_actors, backend, ray_address.
+    """
+    if preset not in PRESETS:
+        raise UsageError(f"unknown preset {preset!r}; valid presets: {', '.join(PRESETS)}")
+    values = {name: PRESET_VALUES[preset][name] if value is None else value
+              for name, value in budget.items()}
+    is_dmc = task.startswith(DMC_PREFIX)
+    agent = agent or ("npg" if is_dmc else "tdrl_dapg")
+    if agent not in AGENTS:
+        raise UsageError(f"unknown agent {agent!r}; valid agents: {', '.join(AGENTS)}")
+    if reward is None and not is_dmc:
+        reward = AGENT_REWARDS.get(agent)
+    overrides = {}
+    for name, value in npg_settings.items():
+        if isinstance(value, list):
+            try:
+                value = tuple(int(item) for item in value)
+            except ValueError as error:
+                raise UsageError(f"--config.{name} takes comma-separated integers, got {value}") from error
+        overrides[name] = value
+    # The budget flags and their --config spellings are one setting; --config wins over a preset.
+    for flag, field in (("num_episodes", "num_trajectories"), ("horizon", "max_episode_steps")):
+        if field in overrides:
+            if budget[flag] not in (None, overrides[field]):
+                raise UsageError(f"--{flag}={budget[flag]} and --config.{field}="
+                                 f"{overrides[field]} disagree; give one")
+            values[flag] = overrides[field]
+    if env_steps is not None:
+        if budget["num_iterations"] is not None:
+            raise UsageError("--env_steps and --num_iterations both set the budget; give one")
+        demonstrations = overrides.get("num_demonstrations", RECIPES[agent].num_demonstrations)
+        values["num_iterations"] = iterations_within(
+            env_steps, values["num_episodes"] * values["horizon"], demonstrations * values["horizon"])
+    recipe_run = ExperimentConfig(  # Checks the run's own settings; npg: the agent's recipe.
+        task=task, agent=agent, seed=seed, reward=reward, preset=preset, **run_settings, **values)
+    try:
+        npg = dataclasses.replace(recipe_run.npg, **overrides)
+    except ValueError as error:  # NPGConfig's own range checks.
+        raise UsageError(str(error)) from error
+    return dataclasses.replace(recipe_run, npg=npg)
+
+
+def iterations_within(env_steps: int, batch_steps: int, demonstration_steps: int) -> int:
+    """The most iterations of ``batch_steps`` that fit in ``env_steps`` after the demonstrations."""
+    iterations = (env_steps - demonstration_steps) // batch_steps
+    if iterations < 1:
+        raise UsageError(
+            f"--env_steps={env_steps} leaves no iteration: the demonstrations take "
+            f"{demonstration_steps} steps and one iteration {batch_steps}")
+    return iterations
+
+
 def default_workdir(config: ExperimentConfig) -> str:
     return os.path.join("runs", config.run_name())
 
