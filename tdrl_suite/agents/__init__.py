@@ -2,7 +2,12 @@
 
 from tdrl_suite.agents import npg
 from tdrl_suite.agents.backends import BACKENDS, Sampler, make_sampler
-from tdrl_suite.agents.environment_loop import EnvironmentLoop, episode_seeds, reseed_environment
+from tdrl_suite.agents.environment_loop import (
+    EnvironmentLoop,
+    episode_seeds,
+    episode_success,
+    reseed_environment,
+)
 from tdrl_suite.agents.flattening import flat_observation_size, flatten_observation
 from tdrl_suite.agents.interfaces import (
     Actor,

@@ -1,4 +1,5 @@
-"""The loop that runs an actor's episodes, and the per-episode seeds that make them reproducible."""
+"""The loop that runs an actor's episodes, the per-episode seeds that make them reproducible,
+and what a finished episode reports: its success."""
 
 import time
 
@@ -62,3 +63,11 @@ def episode_seeds(seed: int, iteration: int, count: int) -> np.ndarray:
     if count <= 0:
         raise ValueError(f"count must be positive, got {count}")
     return np.random.SeedSequence([seed, iteration]).generate_state(count, np.uint32)
+
+
+def episode_success(environment: dm_env.Environment) -> bool | None:
+    """The finished episode's success by the task's own metric; None if it has none."""
+    task = getattr(environment, "task", None)
+    if hasattr(task, "episode_success"):
+        return bool(task.episode_success())
+    return None

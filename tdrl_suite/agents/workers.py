@@ -39,15 +39,18 @@ class TaskEnvironmentFactory:
     Attributes:
       name: one of ``tdrl_suite.tasks.ALL_TASKS``.
       reward: 'dense', 'sparse' or 'pose' (T-DRL's Eq. 6; needs a pose conditioner).
+      horizon: steps per episode (None: the task's default).
     """
 
     name: str
     reward: str = "dense"
+    horizon: int | None = None
 
     def __call__(self, seed: int) -> dm_env.Environment:
         from tdrl_suite import tasks
 
-        return tasks.load(self.name, seed=int(seed), reward=self.reward)
+        horizon = {} if self.horizon is None else {"horizon": self.horizon}
+        return tasks.load(self.name, seed=int(seed), reward=self.reward, **horizon)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,8 +97,7 @@ class EpisodeWorker:
         self.actor.update(wait=True)
         self._loop.run_episode()
         trajectory = self._adder.pop(self._client.version, episode_seed)
-        episode_success = getattr(getattr(self.environment, "task", None), "episode_success", None)
-        if episode_success is not None:  # Tasks with a success metric (our Relocate tasks).
-            trajectory = trajectory._replace(
-                extras={**trajectory.extras, "success": np.bool_(episode_success())})
+        success = environment_loop.episode_success(self.environment)
+        if success is not None:  # Tasks with a success metric (our Relocate tasks).
+            trajectory = trajectory._replace(extras={**trajectory.extras, "success": np.bool_(success)})
         return trajectory

@@ -1,29 +1,13 @@
-"""Task names to picklable environment factories, and what a task can report.
+"""Task names to picklable environment factories.
 
 Two kinds of task: the Relocate tasks of ``tdrl_suite.tasks`` (with a success
 metric and a side camera) and dm_control suite tasks named ``dmc:<domain>-<task>``
 (no success metric).
 """
 
-import dataclasses
-
-import dm_env
-
-from tdrl_suite.experiments.config import DMC_PREFIX, UsageError
 from tdrl_suite import tasks
-from tdrl_suite.agents import SuiteEnvironmentFactory
-
-
-@dataclasses.dataclass(frozen=True)
-class RelocateEnvironmentFactory:
-    """Picklable ``seed -> environment`` for a Relocate task."""
-
-    task: str
-    reward: str
-    horizon: int
-
-    def __call__(self, seed: int) -> dm_env.Environment:
-        return tasks.load(self.task, seed=int(seed), reward=self.reward, horizon=self.horizon)
+from tdrl_suite.agents import SuiteEnvironmentFactory, TaskEnvironmentFactory
+from tdrl_suite.experiments.config import DMC_PREFIX, UsageError
 
 
 def check_task(task: str):
@@ -55,17 +39,10 @@ def make_environment_factory(task: str, reward: str | None, horizon: int):
     check_task(task)
     check_reward(task, reward)
     if not task.startswith(DMC_PREFIX):
-        return RelocateEnvironmentFactory(task, reward, horizon)
+        return TaskEnvironmentFactory(task, reward, horizon)
     domain, name = task[len(DMC_PREFIX):].split("-", 1)
     control_timestep = SuiteEnvironmentFactory(domain, name)(0).control_timestep()
     # The suite ends an episode once step_count >= time_limit / control_timestep;
     # half a step of slack keeps float rounding from adding a step.
     return SuiteEnvironmentFactory(domain, name, time_limit=(horizon - 0.5) * control_timestep)
 
-
-def episode_success(environment: dm_env.Environment) -> bool | None:
-    """The finished episode's success by the task's own metric; None if it has none."""
-    task = getattr(environment, "task", None)
-    if hasattr(task, "episode_success"):
-        return bool(task.episode_success())
-    return None

@@ -10,9 +10,10 @@ import dataclasses
 import dm_env
 import numpy as np
 
-from tdrl_suite.agents import StaticVariableSource, VariableClient, episode_seeds, reseed_environment
+from tdrl_suite.agents import (StaticVariableSource, VariableClient, episode_seeds, episode_success,
+                               reseed_environment)
 from tdrl_suite.agents.npg import NPGActorFactory
-from tdrl_suite.experiments import environments, video
+from tdrl_suite.experiments import video
 
 EVALUATION_STREAM = 0xE7A1  # Separates the evaluation seed stream from training's (seed, iteration).
 
@@ -81,7 +82,7 @@ class PolicyEvaluator:
             recording = frames if index < video_episodes else None
             episode_return, length = _run_episode(environment, self._actor, recording, self._renderer)
             results.append(EpisodeResult(seed, episode_return, length,
-                                         environments.episode_success(environment)))
+                                         episode_success(environment)))
         clip = video.Clip(frames, video.frames_per_second(environment)) if video_episodes else None
         return results, clip
 
