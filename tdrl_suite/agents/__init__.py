@@ -11,6 +11,7 @@ from tdrl_suite.agents.environment_loop import (
 from tdrl_suite.agents.flattening import flat_observation_size, flatten_observation
 from tdrl_suite.agents.interfaces import (
     Actor,
+    EnvLoopObserver,
     EpisodeConditioner,
     EpisodicActor,
     Learner,

@@ -2,6 +2,7 @@
 and what a finished episode reports: its success."""
 
 import time
+from collections.abc import Sequence
 
 import dm_env
 import numpy as np
@@ -10,17 +11,25 @@ from tdrl_suite.agents import interfaces
 
 
 class EnvironmentLoop:
-    """Runs episodes of an actor in an environment (Acme's ``EnvironmentLoop``)."""
+    """Runs episodes of an actor in an environment (Acme's ``EnvironmentLoop``).
 
-    def __init__(self, environment: dm_env.Environment, actor: interfaces.Actor):
+    ``observers`` (``interfaces.EnvLoopObserver``) see every timestep after the actor,
+    e.g. to film the episode.
+    """
+
+    def __init__(self, environment: dm_env.Environment, actor: interfaces.Actor,
+                 observers: Sequence[interfaces.EnvLoopObserver] = ()):
         self._environment = environment
         self._actor = actor
+        self._observers = tuple(observers)
 
     def run_episode(self) -> dict:
         """One episode; returns its return, length and steps per second."""
         start = time.perf_counter()
         timestep = self._environment.reset()
         self._actor.observe_first(timestep)
+        for observer in self._observers:
+            observer.observe_first(self._environment, timestep)
         episode_return, length = 0.0, 0
         while not timestep.last():
             action = self._actor.select_action(timestep.observation)
@@ -28,6 +37,8 @@ class EnvironmentLoop:
             self._actor.observe(action, timestep)
             episode_return += float(timestep.reward or 0.0)
             length += 1
+            for observer in self._observers:
+                observer.observe(self._environment, timestep, action)
         elapsed = time.perf_counter() - start
         return {
             "episode_return": episode_return,

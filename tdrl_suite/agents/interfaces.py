@@ -1,4 +1,5 @@
-"""Acme-shaped interfaces for actors, learners, variable sources and episode conditioners.
+"""Acme-shaped interfaces for actors, learners, variable sources, episode conditioners and
+the environment loop's observers.
 
 Acme itself does not install on Python 3.11 with current JAX, so its small
 interfaces are written here. The loop that uses them, for one on-policy iteration:
@@ -98,3 +99,16 @@ class EpisodeConditioner(abc.ABC):
         self, timestep: dm_env.TimeStep, rng: np.random.Generator
     ) -> tuple[np.ndarray, dict]:
         """Returns (features of length ``feature_size``, extras to log)."""
+
+
+class EnvLoopObserver(abc.ABC):
+    """Sees each timestep of an ``EnvironmentLoop`` episode after the actor (Acme's observers)."""
+
+    @abc.abstractmethod
+    def observe_first(self, environment: dm_env.Environment, timestep: dm_env.TimeStep):
+        """Sees an episode's first timestep."""
+
+    @abc.abstractmethod
+    def observe(self, environment: dm_env.Environment, timestep: dm_env.TimeStep,
+                action: np.ndarray):
+        """Sees the timestep that ``action`` led to."""

@@ -7,11 +7,10 @@ iteration of the run also uses are dropped, so the two sets are disjoint.
 
 import dataclasses
 
-import dm_env
 import numpy as np
 
-from tdrl_suite.agents import (StaticVariableSource, VariableClient, episode_seeds, episode_success,
-                               reseed_environment)
+from tdrl_suite.agents import (EnvironmentLoop, StaticVariableSource, VariableClient, episode_seeds,
+                               episode_success, reseed_environment)
 from tdrl_suite.agents.npg import NPGActorFactory
 from tdrl_suite.experiments import video
 
@@ -79,29 +78,12 @@ class PolicyEvaluator:
             if not reseed_environment(environment, seed):
                 raise ValueError(f"cannot reseed {type(environment).__name__} for evaluation")
             self._actor.reseed(seed)
-            recording = frames if index < video_episodes else None
-            episode_return, length = _run_episode(environment, self._actor, recording, self._renderer)
-            results.append(EpisodeResult(seed, episode_return, length,
+            observers = [video.FrameRecorder(self._renderer, frames)] if index < video_episodes else []
+            episode = EnvironmentLoop(environment, self._actor, observers).run_episode()
+            results.append(EpisodeResult(seed, episode["episode_return"], episode["episode_length"],
                                          episode_success(environment)))
         clip = video.Clip(frames, video.frames_per_second(environment)) if video_episodes else None
         return results, clip
-
-
-def _run_episode(environment: dm_env.Environment, actor, frames, renderer) -> tuple[float, int]:
-    timestep = environment.reset()
-    actor.observe_first(timestep)
-    episode_return, length = 0.0, 0
-    if frames is not None:
-        frames.append(renderer())
-    while not timestep.last():
-        action = actor.select_action(timestep.observation)
-        timestep = environment.step(action)
-        actor.observe(action, timestep)
-        episode_return += float(timestep.reward or 0.0)
-        length += 1
-        if frames is not None and (length % video.FRAME_STRIDE == 0 or timestep.last()):
-            frames.append(renderer())
-    return episode_return, length
 
 
 def summarize(results: list[EpisodeResult]) -> dict:

@@ -13,6 +13,7 @@ import imageio.v2 as imageio
 import numpy as np
 
 from tdrl_suite import atomic, tasks
+from tdrl_suite.agents import EnvLoopObserver
 from tdrl_suite.tasks import joints
 
 # (height, width); llvmpipe's time for a frame this size: bench/README.md, 'Figures
@@ -70,6 +71,25 @@ class FrameRenderer:
         if self._scene_option is not None and task.target_pose is not None:
             frame = draw_pose_inset(frame, task.target_pose, task.finger_positions(physics))
         return frame
+
+
+class FrameRecorder(EnvLoopObserver):
+    """Appends an episode's frames to ``frames``: the first, every ``FRAME_STRIDE``-th step's
+    and the last."""
+
+    def __init__(self, renderer: FrameRenderer, frames: list):
+        self._renderer = renderer
+        self._frames = frames
+        self._steps = 0
+
+    def observe_first(self, environment, timestep):
+        self._steps = 0
+        self._frames.append(self._renderer())
+
+    def observe(self, environment, timestep, action):
+        self._steps += 1
+        if self._steps % FRAME_STRIDE == 0 or timestep.last():
+            self._frames.append(self._renderer())
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,35 @@
+"""experiments.config.make_config: what launch.run's flags become."""
+
+import dataclasses
+
+import pytest
+
+from tdrl_suite.agents import npg
+from tdrl_suite.experiments import config as config_lib
+
+UNSET = dict.fromkeys(config_lib.PRESET_VALUES["quick"])
+
+
+def test_unset_settings_take_the_presets_and_the_agents_defaults():
+    config = config_lib.make_config("relocate_apple", None, 0, "quick", None, UNSET, {})
+    assert (config.agent, config.reward, config.num_iterations) == ("tdrl_dapg", "pose", 150)
+    assert config.npg == dataclasses.replace(npg.RECIPES["tdrl_dapg"], num_trajectories=24,
+                                             max_episode_steps=200)
+    dmc = config_lib.make_config("dmc:cartpole-balance", None, 0, "paper", None, UNSET, {})
+    assert (dmc.agent, dmc.reward, dmc.horizon) == ("npg", None, 1000)
+
+
+def test_learner_settings_set_the_budget_and_lists_become_tuples():
+    config = config_lib.make_config("relocate_apple", "npg", 0, "quick", None, UNSET,
+                                    {"num_trajectories": 6, "policy_hidden_sizes": ["8", "8"]})
+    assert config.num_episodes == 6 and config.npg.policy_hidden_sizes == (8, 8)
+    with pytest.raises(config_lib.UsageError, match="takes comma-separated integers"):
+        config_lib.make_config("relocate_apple", "npg", 0, "quick", None, UNSET,
+                               {"policy_hidden_sizes": ["a"]})
+
+
+def test_env_steps_leave_room_for_the_demonstrations():
+    env_steps = 10 * 200 + 3 * 24 * 200 + 5  # 10 demonstrations, 3 iterations, a remainder.
+    config = config_lib.make_config("relocate_apple", "tdrl_dapg", 0, "quick", None, UNSET,
+                                    {"num_demonstrations": 10}, env_steps=env_steps)
+    assert config.num_iterations == 3
