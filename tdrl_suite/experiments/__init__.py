@@ -6,6 +6,7 @@ run (task, agent, its complete ``NPGConfig``, budget, cadences, backend);
 evaluates its newest checkpoint. The parts: ``environments`` (task names to environment
 factories, success), ``agent_setup`` (agent names to learner config, episode conditioner
 and demonstrations), ``evaluation`` (held-out seeds, the deterministic policy's episodes),
-``checkpointing``, ``metrics`` and ``video``. The ``launch`` commands parse flags into an
-``ExperimentConfig``; nothing here imports ``launch``.
+``checkpointing``, ``metrics``, ``video`` and ``reporting`` (a sweep's Table 1 and Figure 4).
+The ``launch`` commands parse flags into an ``ExperimentConfig``; nothing here imports
+``launch``.
 """

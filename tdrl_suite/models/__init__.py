@@ -1,4 +1,4 @@
-"""The pose transformer: its model, training, baselines, tuples and the shipped prior."""
+"""The pose transformer: its model, training, baselines, evaluation, tuples and the shipped prior."""
 
 from tdrl_suite.models.prior import PosePrior
 from tdrl_suite.models import pose_dataset

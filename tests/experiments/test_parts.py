@@ -1,4 +1,4 @@
-"""The launch modules on their own: checkpoints, metrics files, video, evaluation seeds, Table 1."""
+"""The experiments modules on their own: checkpoints, metrics files, video, evaluation seeds, Table 1."""
 
 import csv
 import json
@@ -9,8 +9,7 @@ import jax
 import numpy as np
 import pytest
 
-from launch import report
-from tdrl_suite.experiments import checkpointing, environments, evaluation, metrics, video
+from tdrl_suite.experiments import checkpointing, environments, evaluation, metrics, reporting, video
 from tdrl_suite.agents import npg
 
 
@@ -169,25 +168,25 @@ def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():
 
     runs = [run("relocate_mug_like", "npg", 0, 0.2), run("relocate_mug_like", "npg", 1, 0.4),
             run("relocate_apple", "npg", 0, 0.9), run("relocate_apple", "tdrl", 0, 1.0)]
-    agents, rows = report.table1(runs)
+    agents, rows = reporting.table1(runs)
     assert agents == ["tdrl", "npg"]
     by_object = {row["object"]: row for row in rows}
     assert by_object["mug_like"]["npg"] == pytest.approx((30.0, np.sqrt(200.0), 2))
     assert by_object["mug_like"]["tdrl"] is None
-    assert by_object[report.MEAN_ROW]["npg"] == pytest.approx((60.0, np.std([30, 90], ddof=1), 2))
-    assert by_object[report.MEAN_ROW]["tdrl"] == pytest.approx((100.0, 0.0, 1))
+    assert by_object[reporting.MEAN_ROW]["npg"] == pytest.approx((60.0, np.std([30, 90], ddof=1), 2))
+    assert by_object[reporting.MEAN_ROW]["tdrl"] == pytest.approx((100.0, 0.0, 1))
 
 
 def test_report_writes_markdown_csv_and_figure(tmp_path):
     runs = [{"task": "relocate_apple", "agent": agent, "seed": seed, "success_rate": 0.5,
              "mean_return": 0.0, "returns": np.linspace(0, seed + 1, 30)}
             for agent in ("npg", "tdrl") for seed in range(2)]
-    md_path, csv_path = report.write_table1(*report.table1(runs), str(tmp_path))
+    md_path, csv_path = reporting.write_table1(*reporting.table1(runs), str(tmp_path))
     with open(md_path) as f:
         assert "| apple | 50.0 ± 0.0 | 50.0 ± 0.0 |" in f.read()
     with open(csv_path) as f:
         assert len(list(csv.DictReader(f))) == 4
-    report.plot_return_curves(runs, str(tmp_path / "figure.png"))
+    reporting.plot_return_curves(runs, str(tmp_path / "figure.png"))
     assert iio.imread(str(tmp_path / "figure.png")).shape[2] in (3, 4)
 
 
