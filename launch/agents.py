@@ -3,7 +3,8 @@
 Every agent trains with the NPG learner; they differ in reward (see
 ``config.AGENT_REWARDS``), in the episode conditioner (T-DRL's predicted finger
 pose, appended to the observation and set as the task's target) and in
-demonstrations (DAPG: behaviour cloning, then the demo-augmented gradient).
+demonstrations (DAPG: behaviour cloning, then the demo-augmented gradient); with
+``observe_expert_plan`` the policy also observes the scripted expert's grasp plan.
 """
 
 import dataclasses
@@ -14,7 +15,7 @@ import numpy as np
 
 from launch.config import RunConfig, UsageError
 from tdrl_suite import atomic
-from tdrl_suite.agents import Demonstrations, npg
+from tdrl_suite.agents import Demonstrations, conditioning, npg
 
 DEMONSTRATION_STREAM = 0xDE30  # Separates demonstration seeds from training's (seed, iteration).
 
@@ -42,11 +43,19 @@ def make_agent(config: RunConfig) -> AgentSetup:
         raise UsageError(
             "--reward=pose needs a per-episode target pose, which agent 'npg' does not set; "
             "use --agent=tdrl, or --reward=sparse or dense")
-    if config.agent == "npg":
-        return AgentSetup(config.npg)
-    from tdrl_suite.agents import tdrl
+    factories = []
+    if config.agent != "npg":
+        from tdrl_suite.agents import tdrl
 
-    return AgentSetup(config.npg, tdrl.PoseConditionerFactory(config.task[len("relocate_"):]))
+        factories.append(tdrl.PoseConditionerFactory(config.task[len("relocate_"):]))
+    if config.npg.observe_expert_plan:
+        if config.is_dmc:
+            raise UsageError(f"--config.observe_expert_plan needs a Relocate task's scripted "
+                             f"expert; {config.task!r} has none")
+        factories.append(conditioning.ExpertPlanConditionerFactory())
+    if len(factories) > 1:
+        return AgentSetup(config.npg, conditioning.ConcatenatedConditionerFactory(tuple(factories)))
+    return AgentSetup(config.npg, factories[0] if factories else None)
 
 
 def demonstration_seeds(seed: int, count: int) -> list[int]:

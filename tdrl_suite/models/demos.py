@@ -21,6 +21,7 @@ through `placement.ArmIK`.
 """
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -77,6 +78,56 @@ def object_long_axis_angle(physics, prop) -> float:
     return float(np.arctan2(world_axis[1], world_axis[0]))
 
 
+class GraspPlan(NamedTuple):
+    """The scripted expert's grasp for one episode: which grasp, hand yaw, grasp-site point."""
+
+    grasp: placement.TopGrasp
+    yaw: float
+    grasp_point: np.ndarray
+
+
+def plan_grasp(physics, task, ik: placement.ArmIK) -> GraspPlan:
+    """The grasp `ScriptedPolicy` takes in this episode, from the object's pose at reset."""
+    axis_yaw = object_long_axis_angle(physics, task.prop)
+    name = task.object_name
+    top_grasp, best_yaw = placement.choose_top_grasp(name, axis_yaw)
+    if name in DEMO_GRASPS:
+        top_grasp, best_yaw = _choose_demo_grasp(physics, task, ik, DEMO_GRASPS[name], axis_yaw)
+    if name in PREFERRED_SIDE:
+        preferred = axis_yaw + top_grasp.yaw_offset + PREFERRED_SIDE[name]
+        best_yaw = float(np.clip(np.angle(np.exp(1j * preferred)), *placement.YAW_RANGE))
+    # Near the workspace's edge the arm cannot also turn the hand that far: give up
+    # yaw (alignment) before position.
+    for yaw in np.linspace(best_yaw, 0.0, 9):
+        grasp_point = (task.object_position(physics)
+                       + placement.grasp_site_offset(top_grasp, axis_yaw, yaw))
+        if ik.position_error(ik.solve(grasp_point, yaw), grasp_point) < REACHED:
+            break
+    return GraspPlan(top_grasp, float(yaw), grasp_point)
+
+
+def _choose_demo_grasp(physics, task, ik, candidates, axis_yaw):
+    """(grasp, hand yaw): the first of `candidates` (`DEMO_GRASPS`) that the arm
+    reaches at exactly its yaw offset, else the one it reaches nearest to it."""
+    best = None
+    for grasp in candidates:
+        exact = float(np.angle(np.exp(1j * (axis_yaw + grasp.yaw_offset))))
+        clipped = float(np.clip(exact, *placement.YAW_RANGE))
+        yaw = 0.0
+        for candidate_yaw in np.linspace(clipped, 0.0, 9):
+            grasp_point = (task.object_position(physics)
+                           + placement.grasp_site_offset(grasp, axis_yaw, candidate_yaw))
+            if ik.position_error(ik.solve(grasp_point, candidate_yaw), grasp_point) < REACHED:
+                yaw = float(candidate_yaw)
+                break
+        error = abs(np.angle(np.exp(1j * (yaw - exact))))
+        if error < 1e-9:
+            return grasp, yaw
+        if best is None or error < best[2]:
+            best = (grasp, yaw, error)
+    return best[0], best[1]
+
+
 class ScriptedPolicy:
     """Privileged pick-and-place controller for a `tdrl_suite.tasks` Relocate env."""
 
@@ -94,52 +145,15 @@ class ScriptedPolicy:
         """Plans this episode's grasp from the object's pose after `env.reset()`."""
         del timestep
         physics = self._env.physics
-        axis_yaw = object_long_axis_angle(physics, self._task.prop)
-        name = self._task.object_name
-        self.top_grasp, best_yaw = placement.choose_top_grasp(name, axis_yaw)
-        if name in DEMO_GRASPS:
-            self.top_grasp, best_yaw = self._choose_demo_grasp(DEMO_GRASPS[name], axis_yaw)
-        if name in PREFERRED_SIDE:
-            preferred = axis_yaw + self.top_grasp.yaw_offset + PREFERRED_SIDE[name]
-            best_yaw = float(np.clip(np.angle(np.exp(1j * preferred)), *placement.YAW_RANGE))
-        self._close_steps = OBJECT_CLOSE_STEPS.get(name, CLOSE_STEPS)
-        # Near the workspace's edge the arm cannot also turn the hand that far: give up
-        # yaw (alignment) before position.
-        for yaw in np.linspace(best_yaw, 0.0, 9):
-            grasp_point = (self._task.object_position(physics)
-                           + placement.grasp_site_offset(self.top_grasp, axis_yaw, yaw))
-            if self._ik.position_error(self._ik.solve(grasp_point, yaw), grasp_point) < REACHED:
-                break
-        self._yaw, self._grasp_point = yaw, grasp_point
+        self.plan = plan_grasp(physics, self._task, self._ik)
+        self._yaw, self._grasp_point = self.plan.yaw, self.plan.grasp_point
+        self._close_steps = OBJECT_CLOSE_STEPS.get(self._task.object_name, CLOSE_STEPS)
         self._start = self._task.palm_position(physics)
         self._target = self._task.target_position(physics)
         self._carry_offset = None
         self._current_yaw = 0.0
         self._joint_targets = np.zeros(placement.NUM_PLACEMENT_JOINTS)
         self._step, self._phase, self._phase_start = 0, "approach", 0
-
-    def _choose_demo_grasp(self, candidates, axis_yaw):
-        """(grasp, hand yaw): the first of `candidates` (`DEMO_GRASPS`) that the arm
-        reaches at exactly its yaw offset, else the one it reaches nearest to it."""
-        physics = self._env.physics
-        best = None
-        for grasp in candidates:
-            exact = float(np.angle(np.exp(1j * (axis_yaw + grasp.yaw_offset))))
-            clipped = float(np.clip(exact, *placement.YAW_RANGE))
-            yaw = 0.0
-            for candidate_yaw in np.linspace(clipped, 0.0, 9):
-                grasp_point = (self._task.object_position(physics)
-                               + placement.grasp_site_offset(grasp, axis_yaw, candidate_yaw))
-                if self._ik.position_error(self._ik.solve(grasp_point, candidate_yaw),
-                                           grasp_point) < REACHED:
-                    yaw = float(candidate_yaw)
-                    break
-            error = abs(np.angle(np.exp(1j * (yaw - exact))))
-            if error < 1e-9:
-                return grasp, yaw
-            if best is None or error < best[2]:
-                best = (grasp, yaw, error)
-        return best[0], best[1]
 
     @property
     def phase(self) -> str:

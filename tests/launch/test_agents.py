@@ -24,9 +24,12 @@ def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_pa
     assert run_config.reward == "pose" and agent_config["num_demonstrations"] == 2
     assert agent_config["demonstration_noise"] == 0.02 and agent_config["bc_epochs"] == 3
     with np.load(os.path.join(workdir, "demonstrations.npz")) as demos:
-        # Two scripted episodes of 20 steps; observations carry the 22 predicted pose angles.
-        assert demos["observations"].shape[0] == 40 and demos["actions"].shape == (40, 30)
-        assert np.all(np.isfinite(demos["observations"][:, -22:]))
+        # Two scripted episodes of 20 steps; observations carry the 22 predicted pose angles,
+        # then the expert's grasp plan: (cos, sin) of its hand yaw and of its grasp's offset.
+        assert demos["observations"].shape == (40, 83 + 22 + 4) and demos["actions"].shape == (40, 30)
+        assert np.all(np.isfinite(demos["observations"][:, -26:-4]))
+        plan = demos["observations"][:, -4:]
+        np.testing.assert_allclose(plan[:, 0::2] ** 2 + plan[:, 1::2] ** 2, 1.0, atol=1e-5)
     frames = iio.imread(os.path.join(workdir, "videos", "iteration_00000001.mp4"))
     assert frames.shape == (1 + 20 // 4, 240, 320, 3)
     # The predicted-pose inset (top right) after the first frame: white target ticks.
@@ -54,7 +57,7 @@ def test_each_agent_starts_from_its_named_recipe_at_the_run_budget():
 
     dapg = npg_config("tdrl_dapg")
     assert (dapg.num_demonstrations, dapg.demonstration_noise) == (1000, 0.02)
-    assert dapg.policy_hidden_sizes == (256, 256) and dapg.bc_cosine_decay
+    assert dapg.policy_hidden_sizes == (256, 256) and dapg.bc_cosine_decay and dapg.observe_expert_plan
     assert (dapg.bc_epochs, dapg.init_log_std, dapg.min_log_std) == (30, -4.0, -5.0)
     assert dapg == dataclasses.replace(npg.DART_DAPG, num_trajectories=2, max_episode_steps=20)
     # From scratch, T-DRL keeps the exploring initial std.

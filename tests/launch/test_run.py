@@ -151,6 +151,8 @@ BAD_FLAGS = [
     ([], "--task is required; valid tasks: relocate_apple"),
     (["--task=relocate_camera", "--agent=ppo"], "unknown agent 'ppo'; valid agents: tdrl, npg, tdrl_dapg"),
     (["--task=dmc:cartpole-balance", "--agent=tdrl"], "agent 'tdrl' perceives a Relocate object"),
+    (["--task=dmc:cartpole-balance", "--config.observe_expert_plan"],
+     "--config.observe_expert_plan needs a Relocate task's scripted expert"),
     (["--task=relocate_camera", "--agent=tdrl_dapg", "--config.num_demonstrations=0"],
      "--config.num_demonstrations must be at least 1 for agent 'tdrl_dapg', got 0"),
     (["--task=relocate_camera", "--agent=tdrl", "--config.num_demonstrations=5"],

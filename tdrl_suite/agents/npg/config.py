@@ -34,6 +34,9 @@ class NPGConfig:
       demonstration_noise: DART: standard deviation of the Gaussian noise on the actions
         executed while recording the demonstrations, in the normalised [-1, 1] action
         space; the recorded labels stay the expert's clean actions (0: plain demonstrations).
+      observe_expert_plan: the policy also observes the scripted expert's grasp plan for the
+        episode (`agents.conditioning.ExpertPlanConditioner`), so that its demonstrations
+        can be cloned across the expert's grasp switches (Relocate tasks only).
       demo_weight_initial: DAPG's lambda0, weight of the demo term at iteration 0
         (used only when the learner is given demonstrations).
       demo_weight_decay: DAPG's lambda1, the demo weight's decay per iteration.
@@ -68,6 +71,7 @@ class NPGConfig:
     scale_value_targets: bool = True
     num_demonstrations: int = 0
     demonstration_noise: float = 0.0
+    observe_expert_plan: bool = False
     demo_weight_initial: float = 0.1
     demo_weight_decay: float = 0.95
     bc_epochs: int = 5
@@ -116,6 +120,6 @@ PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose rewa
 # data, width and the decayed rate buy together; a 256-256 policy overfits 400
 # demonstrations. results/README.md has the runs behind each value.
 DART_DAPG = NPGConfig(num_demonstrations=1000, demonstration_noise=0.02, bc_epochs=30,
-                      bc_cosine_decay=True, bc_input_std_floor=0.1,
+                      observe_expert_plan=True, bc_cosine_decay=True, bc_input_std_floor=0.1,
                       policy_hidden_sizes=(256, 256), init_log_std=-4.0, min_log_std=-5.0)
 RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
