@@ -12,20 +12,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tdrl_suite.agents import core
+from tdrl_suite.agents import interfaces
 
 
-class ExpertPlanConditioner(core.EpisodeConditioner):
+class ExpertPlanConditioner(interfaces.EpisodeConditioner):
     """Features (cos, sin) of the expert's hand yaw and of its grasp's yaw offset.
 
-    The plan is `models.demos.plan_grasp`'s, the one `ScriptedPolicy` follows from the
+    The plan is `expert.demos.plan_grasp`'s, the one `ScriptedPolicy` follows from the
     same state; the offset (0 for a round object's grasp) tells the object's grasps apart.
     """
 
     feature_size = 4
 
     def __init__(self, environment):
-        from tdrl_suite.models import demos, placement
+        from tdrl_suite.expert import demos, placement
 
         self._demos = demos
         self._environment = environment
@@ -51,10 +51,10 @@ class ExpertPlanConditionerFactory:
         return ExpertPlanConditioner(environment)
 
 
-class ConcatenatedConditioner(core.EpisodeConditioner):
+class ConcatenatedConditioner(interfaces.EpisodeConditioner):
     """Runs conditioners in order; their features are concatenated, their extras merged."""
 
-    def __init__(self, conditioners: Sequence[core.EpisodeConditioner]):
+    def __init__(self, conditioners: Sequence[interfaces.EpisodeConditioner]):
         self._conditioners = tuple(conditioners)
         self.feature_size = sum(c.feature_size for c in self._conditioners)
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from tdrl_suite import tasks
-from tdrl_suite.agents import conditioning, core, reseed_environment
-from tdrl_suite.models import demos
+from tdrl_suite.agents import EpisodeConditioner, conditioning, reseed_environment
+from tdrl_suite.expert import demos
 
 
 def test_expert_plan_features_are_the_grasp_the_expert_then_executes():
@@ -27,7 +27,7 @@ def test_expert_plan_features_are_the_grasp_the_expert_then_executes():
     assert offsets == {0.0, round(np.pi / 2, 6)}
 
 
-class _Constant(core.EpisodeConditioner):
+class _Constant(EpisodeConditioner):
     def __init__(self, values, key):
         self.feature_size, self._values, self._key = len(values), np.asarray(values, np.float32), key
 
