@@ -118,7 +118,9 @@ PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose rewa
 # NPG's batches hold few successes). The clone's failures are a matter of precision (the
 # arm's actuators are force motors, so a small action error is a missed grasp), which
 # data, width and the decayed rate buy together; a 256-256 policy overfits 400
-# demonstrations. results/README.md has the runs behind each value.
+# demonstrations. The policy also observes the expert's grasp plan: a clone that has to
+# learn where the expert switches grasps misses in a window around each switch.
+# results/README.md has the runs behind each value.
 DART_DAPG = NPGConfig(num_demonstrations=1000, demonstration_noise=0.02, bc_epochs=30,
                       observe_expert_plan=True, bc_cosine_decay=True, bc_input_std_floor=0.1,
                       policy_hidden_sizes=(256, 256), init_log_std=-4.0, min_log_std=-5.0)
