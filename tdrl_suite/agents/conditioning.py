@@ -45,8 +45,6 @@ class ExpertPlanConditioner(interfaces.EpisodeConditioner):
 class ExpertPlanConditionerFactory:
     """Picklable ``environment -> ExpertPlanConditioner``."""
 
-    feature_size = ExpertPlanConditioner.feature_size
-
     def __call__(self, environment) -> ExpertPlanConditioner:
         return ExpertPlanConditioner(environment)
 
@@ -75,10 +73,6 @@ class ConcatenatedConditionerFactory:
     """Picklable ``environment -> ConcatenatedConditioner`` over the factories' conditioners."""
 
     factories: tuple
-
-    @property
-    def feature_size(self) -> int:
-        return sum(f.feature_size for f in self.factories)
 
     def __call__(self, environment) -> ConcatenatedConditioner:
         return ConcatenatedConditioner([factory(environment) for factory in self.factories])
