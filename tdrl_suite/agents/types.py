@@ -5,6 +5,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from tdrl_suite import atomic
+
+DEMONSTRATIONS_SCHEMA = 1  # Version of the ``Demonstrations`` file format.
+
 
 class Trajectory(NamedTuple):
     """One episode as the policy saw it.
@@ -93,22 +97,55 @@ class Batch(NamedTuple):
 class Demonstrations(NamedTuple):
     """Expert state-action pairs in the policy's observation format (for DAPG).
 
+    The project's one demonstrations format, in memory and on disk (``save`` / ``load``).
+
     Attributes:
       observations: (K, D) policy observations.
-      actions: (K, A) the expert's actions.
+      actions: (K, A) the expert's actions (DART: its clean labels).
+      episode_lengths: (E,) steps of each recorded episode, in order (they sum to K).
+      success: (E,) each episode's success by the task's metric; empty for tasks without one.
+
+    File (``save`` / ``load``): one npz with ``schema_version`` and the four arrays,
+    written to a temporary file beside ``path`` and renamed over it (atomic).
     """
 
     observations: np.ndarray
     actions: np.ndarray
+    episode_lengths: np.ndarray
+    success: np.ndarray
 
     @classmethod
     def from_trajectories(cls, trajectories: Sequence[Trajectory]) -> "Demonstrations":
         if not trajectories:
             raise ValueError("no demonstration trajectories")
+        successes = [t.extras.get("success") for t in trajectories]
         return cls(
             observations=np.concatenate([t.observations[:-1] for t in trajectories]),
             actions=np.concatenate([t.actions for t in trajectories]),
+            episode_lengths=np.array([t.length for t in trajectories], np.int64),
+            success=(np.zeros(0, bool) if any(s is None for s in successes)
+                     else np.array(successes, bool)),
         )
+
+    def save(self, path) -> None:
+        with atomic.atomic_open(path) as file:
+            np.savez(file, schema_version=np.array(DEMONSTRATIONS_SCHEMA), **self._asdict())
+
+    @classmethod
+    def load(cls, path) -> "Demonstrations":
+        with np.load(path, allow_pickle=False) as data:
+            missing = sorted({"schema_version", *cls._fields} - set(data.files))
+            if missing:
+                raise ValueError(f"{path} is not a demonstrations file: missing fields {missing}")
+            version = int(data["schema_version"])
+            if version != DEMONSTRATIONS_SCHEMA:
+                raise ValueError(
+                    f"{path}: demonstrations schema {version}, this code reads {DEMONSTRATIONS_SCHEMA}")
+            demonstrations = cls(*(data[name] for name in cls._fields))
+        if int(demonstrations.episode_lengths.sum()) != len(demonstrations.actions):
+            raise ValueError(f"{path}: episode lengths sum to {demonstrations.episode_lengths.sum()}, "
+                             f"but it holds {len(demonstrations.actions)} steps")
+        return demonstrations
 
 
 class TrajectoryAdder:

@@ -14,7 +14,6 @@ from collections.abc import Callable
 import numpy as np
 
 from tdrl_suite.experiments.config import ExperimentConfig, UsageError
-from tdrl_suite import atomic
 from tdrl_suite.agents import Demonstrations, conditioning, npg
 
 DEMONSTRATION_STREAM = 0xDE30  # Separates demonstration seeds from training's (seed, iteration).
@@ -72,14 +71,12 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
     if not npg_config.num_demonstrations:
         return None
     if os.path.exists(path):
-        with np.load(path) as data:
-            return Demonstrations(data["observations"], data["actions"])
+        return Demonstrations.load(path)
     from tdrl_suite.expert import demos
 
     demonstrations, _ = npg.record_demonstrations(
         environment_factory, demos.ScriptedPolicy,
         demonstration_seeds(seed, npg_config.num_demonstrations), setup.conditioner_factory,
         action_noise=npg_config.demonstration_noise)
-    with atomic.atomic_open(path) as f:
-        np.savez(f, observations=demonstrations.observations, actions=demonstrations.actions)
+    demonstrations.save(path)
     return demonstrations

@@ -16,19 +16,17 @@ through `placement.ArmIK`.
     while not timestep.last():
         timestep = env.step(policy(timestep))
 
-`collect(task_name, num_episodes, seed)` runs the policy and returns `Demonstrations`;
-`Demonstrations.save(path)` / `load(path)` use one npz format (see `Demonstrations`).
+Recorded in the policy's observation format by `agents.npg.record_demonstrations`
+(the one episode loop and demonstrations format).
 """
 
-import dataclasses
 from typing import NamedTuple
 
 import numpy as np
 
-from tdrl_suite import atomic, tasks
+from tdrl_suite import tasks
 from tdrl_suite.expert import placement
 
-SCHEMA_VERSION = 1
 # Phase lengths in control steps (0.01 s each): approach a point above the grasp,
 # descend, settle, close the fingers, carry to the target, then hold until the episode
 # ends (> 25 steps at the target succeed). Approach and settle wait (at most
@@ -214,82 +212,3 @@ class ScriptedPolicy:
                                self._joint_targets[6:], fingers])
         self._step += 1
         return np.clip((ctrl - self._ctrl_mid) / self._ctrl_half_range, -1.0, 1.0)
-
-
-# ------------------------------------------------------------------ trajectories
-@dataclasses.dataclass(frozen=True)
-class Demonstrations:
-    """Scripted episodes of one task, as equal-length arrays (E episodes, T steps).
-
-    Attributes:
-      task_name: the task, e.g. 'relocate_apple'.
-      seed: the `tasks.load` seed; episode k is the k-th reset of that environment.
-      observations: {name: (E, T + 1, ...)} the task observables, first observation
-        included (every observable of the default task).
-      actions: (E, T, 30) actions in [-1, 1], `joints.ACTUATED_JOINTS` order.
-      rewards: (E, T) the task's rewards.
-      success: (E,) the task's own `episode_success`.
-
-    File format (`save` / `load`): one npz with `schema_version`, `task_name`, `seed`,
-    `actions`, `rewards`, `success` and `observations/<name>` per observable, written
-    to a temporary file in the same folder and renamed over `path` (atomic).
-    """
-
-    task_name: str
-    seed: int
-    observations: dict
-    actions: np.ndarray
-    rewards: np.ndarray
-    success: np.ndarray
-
-    def save(self, path) -> None:
-        arrays = {"schema_version": np.array(SCHEMA_VERSION), "task_name": np.array(self.task_name),
-                  "seed": np.array(self.seed), "actions": self.actions, "rewards": self.rewards,
-                  "success": self.success}
-        arrays.update({f"observations/{name}": value for name, value in self.observations.items()})
-        with atomic.atomic_open(path) as file:
-            np.savez_compressed(file, **arrays)
-
-    @classmethod
-    def load(cls, path) -> "Demonstrations":
-        with np.load(path, allow_pickle=False) as data:
-            missing = sorted({"schema_version", "task_name", "seed", "actions", "rewards", "success"}
-                             - set(data.files))
-            if missing:
-                raise ValueError(f"{path} is not a demonstrations file: missing fields {missing}")
-            version = int(data["schema_version"])
-            if version != SCHEMA_VERSION:
-                raise ValueError(f"{path}: demonstrations schema {version}, this code reads {SCHEMA_VERSION}")
-            observations = {key.split("/", 1)[1]: data[key] for key in data.files
-                            if key.startswith("observations/")}
-            return cls(task_name=str(data["task_name"]), seed=int(data["seed"]),
-                       observations=observations, actions=data["actions"],
-                       rewards=data["rewards"], success=data["success"])
-
-
-def collect(task_name: str, num_episodes: int, seed: int) -> Demonstrations:
-    """Runs `ScriptedPolicy` for `num_episodes` episodes of `tasks.load(task_name, seed)`."""
-    if int(num_episodes) != num_episodes or num_episodes < 1:
-        raise ValueError(f"num_episodes must be a positive integer, got {num_episodes!r}")
-    env = tasks.load(task_name, seed=seed)  # Raises ValueError listing valid names.
-    policy = ScriptedPolicy(env)
-    observations, actions, rewards, success = [], [], [], []
-    for _ in range(num_episodes):
-        timestep = env.reset()
-        policy.reset(timestep)
-        episode_observations, episode_actions, episode_rewards = [timestep.observation], [], []
-        while not timestep.last():
-            action = policy(timestep)
-            timestep = env.step(action)
-            episode_actions.append(action)
-            episode_rewards.append(timestep.reward)
-            episode_observations.append(timestep.observation)
-        observations.append({name: np.stack([o[name] for o in episode_observations])
-                             for name in episode_observations[0]})
-        actions.append(np.stack(episode_actions))
-        rewards.append(np.array(episode_rewards, dtype=float))
-        success.append(env.task.episode_success())
-    return Demonstrations(
-        task_name=task_name, seed=seed,
-        observations={name: np.stack([o[name] for o in observations]) for name in observations[0]},
-        actions=np.stack(actions), rewards=np.stack(rewards), success=np.array(success))

@@ -301,18 +301,18 @@ class NPGLearner(interfaces.Learner):
         self._state = init(jax.random.PRNGKey(seed))
         self._version = 0
         if demonstrations is None:
-            demonstrations = types.Demonstrations(
-                np.zeros((0, networks.observation_size), np.float32),
-                np.zeros((0, networks.action_size), np.float32),
-            )
+            observations = np.zeros((0, networks.observation_size), np.float32)
+            actions = np.zeros((0, networks.action_size), np.float32)
             demo_weight_initial = 0.0
+        else:
+            observations, actions = demonstrations.observations, demonstrations.actions
         expected = (networks.observation_size, networks.action_size)
-        found = (demonstrations.observations.shape[1], demonstrations.actions.shape[1])
+        found = (observations.shape[1], actions.shape[1])
         if found != expected:
             raise ValueError(
                 f"demonstrations have observation and action sizes {found}, policy has {expected}"
             )
-        self._demonstrations = jax.tree.map(jnp.asarray, tuple(demonstrations))
+        self._demonstrations = (jnp.asarray(observations), jnp.asarray(actions))
         self._demo_weight = (demo_weight_initial, demo_weight_decay)
 
     @property

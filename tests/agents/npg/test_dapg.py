@@ -29,11 +29,38 @@ class CartpoleExpert:
         return np.array([10 * position[2] + velocity[1] + position[0]])
 
 
-def test_recorded_demonstrations_are_in_policy_format():
+def _one_episode(observations, actions):
+    """Synthetic state-action pairs as one episode without a success metric."""
+    return types.Demonstrations(observations, actions, np.array([len(actions)]), np.zeros(0, bool))
+
+
+def test_recorded_demonstrations_are_in_policy_format_and_round_trip(tmp_path):
     demonstrations, trajectories = record_demonstrations(FACTORY, CartpoleExpert, [0, 1])
     assert demonstrations.observations.shape == (400, 5)
     assert demonstrations.actions.shape == (400, 1)
+    np.testing.assert_array_equal(demonstrations.episode_lengths, [200, 200])
+    assert demonstrations.success.shape == (0,)  # The suite's cartpole has no success metric.
     assert min(t.rewards.sum() for t in trajectories) > 195
+    path = tmp_path / "demonstrations.npz"
+    demonstrations.save(path)
+    assert [p.name for p in tmp_path.iterdir()] == ["demonstrations.npz"]
+    loaded = types.Demonstrations.load(path)
+    for name in types.Demonstrations._fields:
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(demonstrations, name))
+
+
+def test_a_file_that_is_not_demonstrations_is_refused(tmp_path):
+    path = tmp_path / "other.npz"
+    np.savez(path, observations=np.zeros((2, 5)), actions=np.zeros((2, 1)))
+    with pytest.raises(ValueError, match=r"missing fields \['episode_lengths', 'schema_version', 'success'\]"):
+        types.Demonstrations.load(path)
+    demonstrations, _ = record_demonstrations(FACTORY, CartpoleExpert, [0])
+    demonstrations._replace(episode_lengths=np.array([150])).save(path)
+    with pytest.raises(ValueError, match="sum to 150, but it holds 200 steps"):
+        types.Demonstrations.load(path)
+    np.savez(path, schema_version=np.array(99), **demonstrations._asdict())
+    with pytest.raises(ValueError, match="schema 99, this code reads 1"):
+        types.Demonstrations.load(path)
 
 
 class _RecordingFactory:
@@ -116,7 +143,7 @@ def test_behaviour_cloning_then_dapg_with_decaying_demo_weight():
 def test_demo_term_pulls_policy_towards_demonstrations():
     rng = np.random.default_rng(0)
     observations = rng.normal(size=(256, 4)).astype(np.float32)
-    demonstrations = types.Demonstrations(observations, np.tanh(observations[:, :2]) * 0.5)
+    demonstrations = _one_episode(observations, np.tanh(observations[:, :2]) * 0.5)
     batch = random_batch(None, np.random.default_rng(1))
     likelihoods = []
     for weight in (0.0, 1.0):
@@ -138,7 +165,7 @@ def test_cloning_standardises_inputs_with_a_floor_and_cosine_decay_fits_closer()
     observations = rng.normal(size=(2048, 4)).astype(np.float32)
     observations[:, 3] = 0.5 + 1e-3 * observations[:, 3]  # A feature the expert barely moves.
     noise = 0.3 * rng.normal(size=(2048, 2)).astype(np.float32)  # Keeps minibatch gradients noisy.
-    demonstrations = types.Demonstrations(observations, np.tanh(observations[:, :2]) + noise)
+    demonstrations = _one_episode(observations, np.tanh(observations[:, :2]) + noise)
     builder = NPGBuilder(NPGConfig(max_episode_steps=20, bc_epochs=0))
     networks = builder.make_networks(4, 2)
     losses = {}
@@ -160,7 +187,7 @@ def test_cloning_standardises_inputs_with_a_floor_and_cosine_decay_fits_closer()
 
 
 def test_demonstrations_must_match_policy_sizes():
-    bad = types.Demonstrations(np.zeros((64, 4), np.float32), np.zeros((64, 1), np.float32))
+    bad = _one_episode(np.zeros((64, 4), np.float32), np.zeros((64, 1), np.float32))
     with pytest.raises(ValueError, match="sizes"):
         train(FACTORY, NPGConfig(num_trajectories=1, max_episode_steps=200), num_iterations=1,
               demonstrations=bad)
