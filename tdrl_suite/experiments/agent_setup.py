@@ -66,17 +66,25 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
     """The run's demonstrations: read from ``path``, or recorded by the scripted expert and saved.
 
     Saving them lets a resumed run rebuild its DAPG learner without re-running the expert.
+    With ``demonstrations_successful_only`` the successful episodes are returned (the
+    file keeps every recorded episode).
     """
     npg_config = setup.npg_config
     if not npg_config.num_demonstrations:
         return None
     if os.path.exists(path):
-        return Demonstrations.load(path)
-    from tdrl_suite.expert import demos
+        demonstrations = Demonstrations.load(path)
+    else:
+        from tdrl_suite.expert import demos
 
-    demonstrations, _ = npg.record_demonstrations(
-        environment_factory, demos.ScriptedPolicy,
-        demonstration_seeds(seed, npg_config.num_demonstrations), setup.conditioner_factory,
-        action_noise=npg_config.demonstration_noise)
-    demonstrations.save(path)
+        demonstrations, _ = npg.record_demonstrations(
+            environment_factory, demos.ScriptedPolicy,
+            demonstration_seeds(seed, npg_config.num_demonstrations), setup.conditioner_factory,
+            action_noise=npg_config.demonstration_noise)
+        demonstrations.save(path)
+    if npg_config.demonstrations_successful_only:
+        demonstrations = demonstrations.successful()
+        if not len(demonstrations.actions):
+            raise ValueError(f"none of the demonstrations in {path} succeeded; "
+                             "use --noconfig.demonstrations_successful_only")
     return demonstrations

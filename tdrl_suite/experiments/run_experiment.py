@@ -103,6 +103,9 @@ def run(run_config: config_lib.ExperimentConfig, workdir: str, overwrite: bool =
             return latest
     demonstrations = agent_setup.load_or_record_demonstrations(
         setup, factory, run_config.seed, os.path.join(workdir, DEMONSTRATIONS_FILE))
+    if demonstrations is not None:
+        log(f"learning from {len(demonstrations.episode_lengths)} demonstrations "
+            f"({len(demonstrations.actions)} steps)")
     learner = build_learner(run_config, setup, factory, demonstrations)
     state = checkpoints.restore_latest(learner) or {
         "iteration": 0, "total_steps": 0, "wall_seconds": 0.0, "eval_success_rate": None}
