@@ -127,14 +127,6 @@ class Demonstrations(NamedTuple):
                      else np.array(successes, bool)),
         )
 
-    def successful(self) -> "Demonstrations":
-        """The episodes that succeeded, in order."""
-        if len(self.success) != len(self.episode_lengths):
-            raise ValueError("these demonstrations carry no success metric (a task without one)")
-        keep = np.repeat(self.success, self.episode_lengths)
-        return Demonstrations(self.observations[keep], self.actions[keep],
-                              self.episode_lengths[self.success], self.success[self.success])
-
     def save(self, path) -> None:
         with atomic.atomic_open(path) as file:
             np.savez(file, schema_version=np.array(DEMONSTRATIONS_SCHEMA), **self._asdict())

@@ -66,8 +66,6 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
     """The run's demonstrations: read from ``path``, or recorded by the scripted expert and saved.
 
     Saving them lets a resumed run rebuild its DAPG learner without re-running the expert.
-    With ``demonstrations_successful_only`` the successful episodes are returned (the
-    file keeps every recorded episode).
     """
     npg_config = setup.npg_config
     if not npg_config.num_demonstrations:
@@ -82,9 +80,4 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
             demonstration_seeds(seed, npg_config.num_demonstrations), setup.conditioner_factory,
             action_noise=npg_config.demonstration_noise)
         demonstrations.save(path)
-    if npg_config.demonstrations_successful_only:
-        demonstrations = demonstrations.successful()
-        if not len(demonstrations.actions):
-            raise ValueError(f"none of the demonstrations in {path} succeeded; "
-                             "use --noconfig.demonstrations_successful_only")
     return demonstrations

@@ -34,9 +34,6 @@ class NPGConfig:
       demonstration_noise: DART: standard deviation of the Gaussian noise on the actions
         executed while recording the demonstrations, in the normalised [-1, 1] action
         space; the recorded labels stay the expert's clean actions (0: plain demonstrations).
-      demonstrations_successful_only: DAPG learns from the recorded demonstrations whose
-        episode succeeded by the task's metric only (all recorded episodes still count
-        towards the budget and stay in the run's demonstrations file).
       observe_expert_plan: the policy also observes the scripted expert's grasp plan for the
         episode (`agents.conditioning.ExpertPlanConditioner`), so that its demonstrations
         can be cloned across the expert's grasp switches (Relocate tasks only).
@@ -74,7 +71,6 @@ class NPGConfig:
     scale_value_targets: bool = True
     num_demonstrations: int = 0
     demonstration_noise: float = 0.0
-    demonstrations_successful_only: bool = False
     observe_expert_plan: bool = False
     demo_weight_initial: float = 0.1
     demo_weight_decay: float = 0.95

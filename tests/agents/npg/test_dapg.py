@@ -222,14 +222,3 @@ def test_cloning_a_few_scripted_demonstrations_beats_the_untrained_policy_on_rel
     assert np.sum(returns["cloned"] > returns["untrained"].max()) >= 7, returns
     assert np.median(returns["cloned"]) > returns["untrained"].max() + 10, returns
 
-
-def test_successful_keeps_whole_successful_episodes_in_order():
-    observations = np.arange(10, dtype=np.float32)[:, None]
-    demonstrations = types.Demonstrations(observations, -observations, np.array([3, 3, 4]),
-                                          np.array([True, False, True]))
-    kept = demonstrations.successful()
-    np.testing.assert_array_equal(kept.observations[:, 0], [0, 1, 2, 6, 7, 8, 9])
-    np.testing.assert_array_equal(kept.actions[:, 0], [0, -1, -2, -6, -7, -8, -9])
-    np.testing.assert_array_equal(kept.episode_lengths, [3, 4])
-    with pytest.raises(ValueError, match="no success metric"):
-        _one_episode(observations, observations).successful()
