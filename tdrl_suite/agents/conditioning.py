@@ -20,6 +20,7 @@ class ExpertPlanConditioner(interfaces.EpisodeConditioner):
 
     The plan is `expert.demos.plan_grasp`'s, the one `ScriptedPolicy` follows from the
     same state; the offset (0 for a round object's grasp) tells the object's grasps apart.
+    The class itself is the picklable ``environment -> conditioner`` factory.
     """
 
     feature_size = 4
@@ -39,14 +40,6 @@ class ExpertPlanConditioner(interfaces.EpisodeConditioner):
         features = np.array([np.cos(plan.yaw), np.sin(plan.yaw), np.cos(offset), np.sin(offset)],
                             np.float32)
         return features, {"expert_plan": features}
-
-
-@dataclasses.dataclass(frozen=True)
-class ExpertPlanConditionerFactory:
-    """Picklable ``environment -> ExpertPlanConditioner``."""
-
-    def __call__(self, environment) -> ExpertPlanConditioner:
-        return ExpertPlanConditioner(environment)
 
 
 class ConcatenatedConditioner(interfaces.EpisodeConditioner):

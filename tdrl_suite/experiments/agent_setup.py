@@ -51,7 +51,7 @@ def make_agent(config: ExperimentConfig) -> AgentSetup:
         if config.is_dmc:
             raise UsageError(f"--config.observe_expert_plan needs a Relocate task's scripted "
                              f"expert; {config.task!r} has none")
-        factories.append(conditioning.ExpertPlanConditionerFactory())
+        factories.append(conditioning.ExpertPlanConditioner)
     if len(factories) > 1:
         return AgentSetup(config.npg, conditioning.ConcatenatedConditionerFactory(tuple(factories)))
     return AgentSetup(config.npg, factories[0] if factories else None)

@@ -10,7 +10,7 @@ from tdrl_suite.expert import demos
 
 def test_expert_plan_features_are_the_grasp_the_expert_then_executes():
     env = tasks.load("relocate_banana", seed=0)
-    conditioner = conditioning.ExpertPlanConditionerFactory()(env)
+    conditioner = conditioning.ExpertPlanConditioner(env)
     expert = demos.ScriptedPolicy(env)
     offsets = set()
     for seed in range(6):
