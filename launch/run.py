@@ -35,7 +35,7 @@ _AGENT = flags.DEFINE_string(
     "npg for dm_control tasks.")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
 _PRESET = flags.DEFINE_string(
-    "preset", "quick", "quick: a 2-core run of tens of minutes; paper: 5000 x 200 x 1000.")
+    "preset", "quick", "quick: 2 M environment steps in iterations of 96 x 200; paper: 5000 x 200 x 1000.")
 _REWARD = flags.DEFINE_string(
     "reward", None, "Relocate reward override (dense, sparse, pose); default: the agent's "
     f"({', '.join(f'{a}: {r}' for a, r in config_lib.AGENT_REWARDS.items())}).")
@@ -44,14 +44,13 @@ _BACKEND = flags.DEFINE_string("backend", "local", f"One of {', '.join(config_li
 _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (default: start one).")
 _WORKDIR = flags.DEFINE_string(
     "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
-_ENV_STEPS = flags.DEFINE_integer(
-    "env_steps", None, "Budget in environment steps, demonstration recording included: "
-    "sets --num_iterations to the most iterations of --num_episodes x --horizon that fit "
-    "(give one of the two).")
 _OVERWRITE = flags.DEFINE_boolean(
     "overwrite", False, "Replace a run with a different config in --workdir.")
 
 _PRESET_FLAG_HELP = {
+    "env_steps": "Budget in environment steps, demonstration recording included: sets "
+                 "--num_iterations to the most iterations of --num_episodes x --horizon that "
+                 "fit (give one of the two).",
     "num_iterations": "Policy updates in all.",
     "num_episodes": "Episodes per iteration.",
     "horizon": "Steps per episode.",
@@ -62,7 +61,8 @@ _PRESET_FLAG_HELP = {
 }
 _PRESET_FLAGS = {
     name: flags.DEFINE_integer(name, None, text + " Default: " + ", ".join(
-        f"{preset} {values[name]}" for preset, values in config_lib.PRESET_VALUES.items()))
+        f"{preset} {values[name]}" for preset, values in config_lib.PRESET_VALUES.items()
+        if values[name] is not None))
     for name, text in _PRESET_FLAG_HELP.items()
 }
 
@@ -119,7 +119,7 @@ def config_from_flags() -> config_lib.ExperimentConfig:
         budget={name: holder.value for name, holder in _PRESET_FLAGS.items()},
         npg_settings={name: holder.value for name, holder in _CONFIG_FLAGS.items()
                       if holder.value is not None},
-        env_steps=_ENV_STEPS.value, num_actors=_NUM_ACTORS.value, backend=_BACKEND.value,
+        num_actors=_NUM_ACTORS.value, backend=_BACKEND.value,
         ray_address=_RAY_ADDRESS.value)
 
 

@@ -31,8 +31,8 @@ _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (
 _CPUS_PER_RUN = flags.DEFINE_integer("cpus_per_run", 1, "Ray CPUs reserved per run.")
 _EVAL_EPISODES = flags.DEFINE_integer("final_eval_episodes", 100, "Evaluation episodes per run.")
 _PRESET = flags.DEFINE_string("preset", "quick", "Preset of every run (see launch.run).")
-_RUN_FLAGS = ("num_iterations", "num_episodes", "horizon", "eval_every", "eval_episodes",
-              "video_every", "checkpoint_every")
+_RUN_FLAGS = ("env_steps", "num_iterations", "num_episodes", "horizon", "eval_every",
+              "eval_episodes", "video_every", "checkpoint_every")
 _OVERRIDES = {name: flags.DEFINE_integer(name, None, f"--{name} of every run (default: the preset's).")
               for name in _RUN_FLAGS}
 
@@ -94,24 +94,22 @@ def make_grid(task_names, agent_names, num_seeds, sweep_dir, preset, overrides,
         raise config_lib.UsageError(f"--seeds must be at least 1, got {num_seeds}")
     if eval_episodes < 1:
         raise config_lib.UsageError(f"--final_eval_episodes must be at least 1, got {eval_episodes}")
-    if preset not in config_lib.PRESETS:
-        raise config_lib.UsageError(
-            f"unknown preset {preset!r}; valid presets: {', '.join(config_lib.PRESETS)}")
-    values = dict(config_lib.PRESET_VALUES[preset], **{k: v for k, v in overrides.items() if v is not None})
+    given = {name: value for name, value in overrides.items() if value is not None}
     cells = []
     for task in task_names:
         for agent in agent_names:
-            reward = None if task.startswith(config_lib.DMC_PREFIX) else config_lib.AGENT_REWARDS[agent]
-            agent_setup.make_agent(config_lib.ExperimentConfig(
-                task=task, agent=agent, seed=0, reward=reward, preset=preset, **values))
+            # The config launch.run builds from these flags (seed aside): checks them, and
+            # gives the iteration count a finished cell reaches.
+            config = config_lib.make_config(task, agent, 0, preset, None, given, {})
+            agent_setup.make_agent(config)
             for seed in range(num_seeds):
                 run_args = (f"--task={task}", f"--agent={agent}", f"--seed={seed}",
-                            f"--preset={preset}", *(f"--{k}={v}" for k, v in sorted(values.items())))
+                            f"--preset={preset}", *(f"--{k}={v}" for k, v in sorted(given.items())))
                 name = f"{task.replace(':', '-')}_{agent}_{seed}"
                 # Absolute: Ray runs cells from its own working directory.
                 workdir = os.path.abspath(os.path.join(sweep_dir, name))
                 cells.append(Cell(task, agent, seed, workdir, run_args,
-                                  values["num_iterations"], eval_episodes))
+                                  config.num_iterations, eval_episodes))
     return cells
 
 

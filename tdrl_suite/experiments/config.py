@@ -22,16 +22,17 @@ DMC_PREFIX = "dmc:"
 # The reward each agent trains on, as the paper compares them (NPG on r_o:t, T-DRL on Eq. 6).
 AGENT_REWARDS = {"npg": "sparse", "tdrl": "pose", "tdrl_dapg": "pose"}
 
-# Preset values for the flags a user leaves unset. `paper` is the paper's budget
-# (5000 iterations of 200 episodes of 1000 steps); `quick` fits a 2-core machine in
-# tens of minutes (about 0.7 M environment steps; measured wall times: results/README.md).
+# Preset values for the flags a user leaves unset. A preset gives its budget either in
+# environment steps (demonstration recording included; the iterations follow from the
+# batch) or in iterations. `quick` is the learning issue's budget, 2 M steps in
+# iterations of 96 episodes of 200 steps (hand_dapg-sized batches; the runs behind it:
+# results/README.md); `paper` is the paper's 5000 iterations of 200 episodes of 1000 steps.
 PRESET_VALUES = {
-    "quick": dict(num_iterations=150, num_episodes=24, horizon=200, eval_every=10,
-                  eval_episodes=10, video_every=50, checkpoint_every=10),
-    "paper": dict(num_iterations=5000, num_episodes=200, horizon=1000, eval_every=50,
-                  eval_episodes=20, video_every=500, checkpoint_every=25),
+    "quick": dict(env_steps=2_000_000, num_iterations=None, num_episodes=96, horizon=200,
+                  eval_every=10, eval_episodes=10, video_every=50, checkpoint_every=10),
+    "paper": dict(env_steps=None, num_iterations=5000, num_episodes=200, horizon=1000,
+                  eval_every=50, eval_episodes=20, video_every=500, checkpoint_every=25),
 }
-
 
 
 class UsageError(ValueError):
@@ -135,25 +136,33 @@ class ExperimentConfig:
 
 
 def make_config(task: str, agent: str | None, seed: int, preset: str, reward: str | None,
-                budget: dict, npg_settings: dict, env_steps: int | None = None,
-                **run_settings) -> ExperimentConfig:
+                budget: dict, npg_settings: dict, **run_settings) -> ExperimentConfig:
     """An experiment from settings as ``launch.run``'s flags give them; None means unset.
 
     Args:
       agent: None: 'npg' for dm_control tasks, 'tdrl_dapg' for Relocate tasks.
       reward: None: the agent's (``AGENT_REWARDS``) on Relocate tasks.
       budget: values of the ``PRESET_VALUES`` fields; a None one takes the preset's.
+        ``env_steps`` (demonstrations included) and ``num_iterations`` are two spellings
+        of one budget: give at most one; the one given replaces the preset's.
       npg_settings: ``NPGConfig`` fields over the agent's recipe; a list (of a
         comma-separated flag) becomes a tuple of ints. num_trajectories and
         max_episode_steps are one setting with num_episodes and horizon.
-      env_steps: a budget in environment steps, demonstrations included, instead of
-        num_iterations.
       **run_settings: num_actors, backend, ray_address.
     """
     if preset not in PRESETS:
         raise UsageError(f"unknown preset {preset!r}; valid presets: {', '.join(PRESETS)}")
-    values = {name: PRESET_VALUES[preset][name] if value is None else value
-              for name, value in budget.items()}
+    unknown = sorted(set(budget) - set(PRESET_VALUES[preset]))
+    if unknown:
+        raise UsageError(f"unknown budget settings {unknown}; valid: {', '.join(PRESET_VALUES[preset])}")
+    if budget.get("env_steps") is not None and budget.get("num_iterations") is not None:
+        raise UsageError("--env_steps and --num_iterations both set the budget; give one")
+    values = dict(PRESET_VALUES[preset])
+    values.update({name: value for name, value in budget.items() if value is not None})
+    if budget.get("num_iterations") is not None:
+        values["env_steps"] = None
+    elif budget.get("env_steps") is not None:
+        values["num_iterations"] = None
     is_dmc = task.startswith(DMC_PREFIX)
     agent = agent or ("npg" if is_dmc else "tdrl_dapg")
     if agent not in AGENTS:
@@ -171,14 +180,16 @@ def make_config(task: str, agent: str | None, seed: int, preset: str, reward: st
     # The budget flags and their --config spellings are one setting; --config wins over a preset.
     for flag, field in (("num_episodes", "num_trajectories"), ("horizon", "max_episode_steps")):
         if field in overrides:
-            if budget[flag] not in (None, overrides[field]):
+            if budget.get(flag) not in (None, overrides[field]):
                 raise UsageError(f"--{flag}={budget[flag]} and --config.{field}="
                                  f"{overrides[field]} disagree; give one")
             values[flag] = overrides[field]
+    env_steps = values.pop("env_steps")
     if env_steps is not None:
-        if budget["num_iterations"] is not None:
-            raise UsageError("--env_steps and --num_iterations both set the budget; give one")
         demonstrations = overrides.get("num_demonstrations", RECIPES[agent].num_demonstrations)
+        for name in ("num_episodes", "horizon"):  # Before they divide the budget.
+            if values[name] < 1:
+                raise UsageError(f"--{name} must be at least 1, got {values[name]}")
         values["num_iterations"] = iterations_within(
             env_steps, values["num_episodes"] * values["horizon"], demonstrations * values["horizon"])
     recipe_run = ExperimentConfig(  # Checks the run's own settings; npg: the agent's recipe.

@@ -12,9 +12,12 @@ UNSET = dict.fromkeys(config_lib.PRESET_VALUES["quick"])
 
 def test_unset_settings_take_the_presets_and_the_agents_defaults():
     config = config_lib.make_config("relocate_apple", None, 0, "quick", None, UNSET, {})
-    assert (config.agent, config.reward, config.num_iterations) == ("tdrl_dapg", "pose", 150)
-    assert config.npg == dataclasses.replace(npg.RECIPES["tdrl_dapg"], num_trajectories=24,
+    # The quick preset's 2 M steps: 200 k of demonstrations, then 93 iterations of 96 x 200.
+    assert (config.agent, config.reward, config.num_iterations) == ("tdrl_dapg", "pose", 93)
+    assert config.npg == dataclasses.replace(npg.RECIPES["tdrl_dapg"], num_trajectories=96,
                                              max_episode_steps=200)
+    scratch = config_lib.make_config("relocate_apple", "tdrl", 0, "quick", None, UNSET, {})
+    assert scratch.num_iterations == 2_000_000 // (96 * 200)
     dmc = config_lib.make_config("dmc:cartpole-balance", None, 0, "paper", None, UNSET, {})
     assert (dmc.agent, dmc.reward, dmc.horizon) == ("npg", None, 1000)
 
@@ -29,7 +32,21 @@ def test_learner_settings_set_the_budget_and_lists_become_tuples():
 
 
 def test_env_steps_leave_room_for_the_demonstrations():
-    env_steps = 10 * 200 + 3 * 24 * 200 + 5  # 10 demonstrations, 3 iterations, a remainder.
-    config = config_lib.make_config("relocate_apple", "tdrl_dapg", 0, "quick", None, UNSET,
-                                    {"num_demonstrations": 10}, env_steps=env_steps)
+    env_steps = 10 * 200 + 3 * 96 * 200 + 5  # 10 demonstrations, 3 iterations, a remainder.
+    config = config_lib.make_config("relocate_apple", "tdrl_dapg", 0, "quick", None,
+                                    dict(UNSET, env_steps=env_steps), {"num_demonstrations": 10})
     assert config.num_iterations == 3
+
+
+def test_either_spelling_of_the_budget_replaces_the_presets_but_not_both():
+    quick = config_lib.make_config("relocate_apple", "npg", 0, "quick", None,
+                                   dict(UNSET, num_iterations=7), {})
+    assert quick.num_iterations == 7
+    paper = config_lib.make_config("relocate_apple", "npg", 0, "paper", None,
+                                   dict(UNSET, env_steps=3 * 200 * 1000), {})
+    assert paper.num_iterations == 3
+    with pytest.raises(config_lib.UsageError, match="both set the budget"):
+        config_lib.make_config("relocate_apple", "npg", 0, "quick", None,
+                               dict(UNSET, num_iterations=7, env_steps=10_000), {})
+    with pytest.raises(config_lib.UsageError, match=r"unknown budget settings \['iterations'\]"):
+        config_lib.make_config("relocate_apple", "npg", 0, "quick", None, {"iterations": 7}, {})

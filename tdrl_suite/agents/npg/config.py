@@ -120,8 +120,12 @@ PAPER_TDRL = NPGConfig()  # The paper's T-DRL: the same NPG on Eq. 6's pose rewa
 # data, width and the decayed rate buy together; a 256-256 policy overfits 400
 # demonstrations. The policy also observes the expert's grasp plan: a clone that has to
 # learn where the expert switches grasps misses in a window around each switch.
+# The RL phase then takes hand_dapg's step size and demo weight (delta 0.1, lambda0 0.01):
+# the demo term's weight relative to the batch, lambda0 * N_demo / N_batch, is 0.1 at the
+# quick preset's 96-episode batches, where lambda0 0.1 pinned the policy to its clone.
 # results/README.md has the runs behind each value.
 DART_DAPG = NPGConfig(num_demonstrations=1000, demonstration_noise=0.02, bc_epochs=30,
                       observe_expert_plan=True, bc_cosine_decay=True, bc_input_std_floor=0.1,
-                      policy_hidden_sizes=(256, 256), init_log_std=-4.0, min_log_std=-5.0)
+                      policy_hidden_sizes=(256, 256), init_log_std=-4.0, min_log_std=-5.0,
+                      normalized_step_size=0.1, demo_weight_initial=0.01)
 RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
