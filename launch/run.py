@@ -35,7 +35,8 @@ _AGENT = flags.DEFINE_string(
     "npg for dm_control tasks.")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
 _PRESET = flags.DEFINE_string(
-    "preset", "quick", "quick: 2 M environment steps in iterations of 96 x 200; paper: 5000 x 200 x 1000.")
+    "preset", "quick",
+    "quick: 2 M environment steps in iterations of 96 x 200; paper: 5000 x 200 x 1000.")
 _REWARD = flags.DEFINE_string(
     "reward", None, "Relocate reward override (dense, sparse, pose); default: the agent's "
     f"({', '.join(f'{a}: {r}' for a, r in config_lib.AGENT_REWARDS.items())}).")

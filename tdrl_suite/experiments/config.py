@@ -157,12 +157,11 @@ def make_config(task: str, agent: str | None, seed: int, preset: str, reward: st
         raise UsageError(f"unknown budget settings {unknown}; valid: {', '.join(PRESET_VALUES[preset])}")
     if budget.get("env_steps") is not None and budget.get("num_iterations") is not None:
         raise UsageError("--env_steps and --num_iterations both set the budget; give one")
+    given = {name: value for name, value in budget.items() if value is not None}
     values = dict(PRESET_VALUES[preset])
-    values.update({name: value for name, value in budget.items() if value is not None})
-    if budget.get("num_iterations") is not None:
-        values["env_steps"] = None
-    elif budget.get("env_steps") is not None:
-        values["num_iterations"] = None
+    if given.keys() & {"env_steps", "num_iterations"}:  # The given spelling replaces the preset's.
+        values.update(env_steps=None, num_iterations=None)
+    values.update(given)
     is_dmc = task.startswith(DMC_PREFIX)
     agent = agent or ("npg" if is_dmc else "tdrl_dapg")
     if agent not in AGENTS:
