@@ -62,10 +62,12 @@ def demonstration_seeds(seed: int, count: int) -> list[int]:
 
 
 def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: int,
-                                  path: str) -> Demonstrations | None:
+                                  path: str, *, backend: str = "local", num_workers: int = 1,
+                                  ray_address: str | None = None) -> Demonstrations | None:
     """The run's demonstrations: read from ``path``, or recorded by the scripted expert and saved.
 
     Saving them lets a resumed run rebuild its DAPG learner without re-running the expert.
+    The expert's episodes run on the run's own backend and workers.
     """
     npg_config = setup.npg_config
     if not npg_config.num_demonstrations:
@@ -78,6 +80,7 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
         demonstrations, _ = npg.record_demonstrations(
             environment_factory, demos.ScriptedPolicy,
             demonstration_seeds(seed, npg_config.num_demonstrations), setup.conditioner_factory,
-            action_noise=npg_config.demonstration_noise)
+            action_noise=npg_config.demonstration_noise, backend=backend,
+            num_workers=num_workers, ray_address=ray_address)
         demonstrations.save(path)
     return demonstrations

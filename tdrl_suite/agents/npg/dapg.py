@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from tdrl_suite.agents import types, variable_utils, workers
+from tdrl_suite.agents import backends, types, variable_utils, workers
 from tdrl_suite.agents.npg import acting, networks as networks_lib
 
 
@@ -24,6 +24,9 @@ def record_demonstrations(
     conditioner_factory: Callable | None = None,
     *,
     action_noise: float = 0.0,
+    backend: str = "local",
+    num_workers: int = 1,
+    ray_address: str | None = None,
 ) -> tuple[types.Demonstrations, list[types.Trajectory]]:
     """Runs a scripted expert in the policy's observation format (conditioner included).
 
@@ -32,6 +35,8 @@ def record_demonstrations(
     ``action_noise`` > 0 records DART demonstrations: the executed actions carry
     Gaussian noise of that standard deviation (seeded per episode), the recorded
     labels are the expert's clean actions (see ``acting.ScriptedActor``).
+    The episodes run on ``backend`` (as training's do, see ``backends.make_sampler``);
+    each is a function of its seed, so every backend records the same demonstrations.
     """
     spec = workers.WorkerSpec(
         environment_factory,
@@ -39,8 +44,9 @@ def record_demonstrations(
         conditioner_factory,
     )
     source = variable_utils.StaticVariableSource({"policy": {}, "version": 0})
-    worker = workers.EpisodeWorker(spec, source)
-    trajectories = [worker.run_episode(seed) for seed in episode_seeds]
+    with backends.make_sampler(backend, spec, num_workers=num_workers,
+                               ray_address=ray_address) as sampler:
+        trajectories = sampler.collect(source, list(episode_seeds))
     return types.Demonstrations.from_trajectories(trajectories), trajectories
 
 

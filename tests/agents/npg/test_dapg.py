@@ -115,6 +115,14 @@ def test_noisy_demonstrations_execute_noise_and_record_clean_expert_actions():
         _record([0], -0.1)
 
 
+def test_demonstrations_recorded_on_worker_processes_equal_in_process_ones():
+    in_process, _ = record_demonstrations(FACTORY, CartpoleExpert, [0, 1, 2], action_noise=0.3)
+    on_workers, _ = record_demonstrations(FACTORY, CartpoleExpert, [0, 1, 2], action_noise=0.3,
+                                          backend="multiprocess", num_workers=2)
+    for name in types.Demonstrations._fields:
+        np.testing.assert_array_equal(getattr(on_workers, name), getattr(in_process, name))
+
+
 def _deterministic_return(learner, seeds):
     source = variable_utils.StaticVariableSource(
         {"policy": learner.get_variables(["policy"])[0], "version": 0}
