@@ -1,4 +1,4 @@
-"""The default recipe's RL phase improves on its behaviour clone (slow: about 17 minutes beside a training run).
+"""The default recipe's RL phase improves on its behaviour clone (slow: 17 min on 2 busy cores).
 
 A short run of the main command's recipe (``tdrl_dapg``) on the apple, with 50 demonstrations
 instead of 1000 so that the clone leaves room to improve (with 1000 it is already at 0.96-1.00).
