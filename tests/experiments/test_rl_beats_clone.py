@@ -1,7 +1,8 @@
 """The default recipe's RL phase improves on its behaviour clone (slow: 17 min on 2 busy cores).
 
 A short run of the main command's recipe (``tdrl_dapg``) on the apple, with 50 demonstrations
-instead of 1000 so that the clone leaves room to improve (with 1000, seed 1 clones to 0.98 / 0.96).
+instead of 1000 so that the clone leaves room to improve (with 1000, seed 1 clones to
+0.98 / 0.96).
 Its metrics' row 0 is the clone's evaluation and its last row the trained policy's, on the
 same 50 held-out episodes. The floors come from the calibration runs `cal_apple_d50_s<seed>`
 (results/README.md, 'A slow test of the RL phase'): the gain shows over the three seeds
@@ -35,7 +36,8 @@ def test_rl_phase_beats_its_clone_on_relocate_apple(tmp_path):
         trained.append(rows[-1]["eval_success_rate"])
         clone_return.append(rows[0]["eval_return_mean"])
         trained_return.append(rows[-1]["eval_return_mean"])
-    report = dict(clone=clone, trained=trained, clone_return=clone_return, trained_return=trained_return)
+    report = dict(clone=clone, trained=trained, clone_return=clone_return,
+                  trained_return=trained_return)
     # The return is the objective RL climbs, so it is the first thing a broken update loses;
     # the success floor sits below the calibration runs' mean with room for their noise.
     assert np.mean(trained_return) > np.mean(clone_return), report
