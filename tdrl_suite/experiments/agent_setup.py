@@ -61,9 +61,8 @@ def demonstration_seeds(seed: int, count: int) -> list[int]:
     return [int(s) for s in np.random.SeedSequence([seed, DEMONSTRATION_STREAM]).generate_state(count)]
 
 
-def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: int,
-                                  path: str, *, backend: str = "local", num_workers: int = 1,
-                                  ray_address: str | None = None) -> Demonstrations | None:
+def load_or_record_demonstrations(setup: AgentSetup, environment_factory,
+                                  run_config: ExperimentConfig, path: str) -> Demonstrations | None:
     """The run's demonstrations: read from ``path``, or recorded by the scripted expert and saved.
 
     Saving them lets a resumed run rebuild its DAPG learner without re-running the expert.
@@ -79,8 +78,9 @@ def load_or_record_demonstrations(setup: AgentSetup, environment_factory, seed: 
 
         demonstrations, _ = npg.record_demonstrations(
             environment_factory, demos.ScriptedPolicy,
-            demonstration_seeds(seed, npg_config.num_demonstrations), setup.conditioner_factory,
-            action_noise=npg_config.demonstration_noise, backend=backend,
-            num_workers=num_workers, ray_address=ray_address)
+            demonstration_seeds(run_config.seed, npg_config.num_demonstrations),
+            setup.conditioner_factory, action_noise=npg_config.demonstration_noise,
+            backend=run_config.backend, num_workers=run_config.num_actors,
+            ray_address=run_config.ray_address)
         demonstrations.save(path)
     return demonstrations

@@ -102,9 +102,7 @@ def run(run_config: config_lib.ExperimentConfig, workdir: str, overwrite: bool =
             log(f"{workdir} is complete: iteration {latest['iteration']} of {run_config.num_iterations}")
             return latest
     demonstrations = agent_setup.load_or_record_demonstrations(
-        setup, factory, run_config.seed, os.path.join(workdir, DEMONSTRATIONS_FILE),
-        backend=run_config.backend, num_workers=run_config.num_actors,
-        ray_address=run_config.ray_address)
+        setup, factory, run_config, os.path.join(workdir, DEMONSTRATIONS_FILE))
     if demonstrations is not None:
         log(f"learning from {len(demonstrations.episode_lengths)} demonstrations "
             f"({len(demonstrations.actions)} steps)")

@@ -2,9 +2,8 @@
 
 A short run of the main command's recipe (``tdrl_dapg``) on the apple, with 50 demonstrations
 instead of 1000 so that the clone leaves room to improve (with 1000, seed 1 clones to
-0.98 / 0.96).
-Its metrics' row 0 is the clone's evaluation and its last row the trained policy's, on the
-same 50 held-out episodes. The floors come from the calibration runs `cal_apple_d50_s<seed>`
+0.98 / 0.96). Its metrics' row 0 is the clone's evaluation and its last row the trained
+policy's, on the same 50 held-out episodes. The floors come from the calibration runs `cal_apple_d50_s<seed>`
 (results/README.md, 'A slow test of the RL phase'): the gain shows over the three seeds
 together, not on every seed's success rate (one loses 0.04 of it), so the test averages them.
 """
