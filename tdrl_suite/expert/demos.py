@@ -6,7 +6,7 @@ the fingers, lifts, carries the object to the target and holds it there. It is
 physics (no perception), so it proves the tasks are solvable and produces state-action
 trajectories for demo-augmented training and behaviour cloning. It grasps with the
 object's top grasp from `placement.TOP_GRASPS` (the hand yaw the arm reaches best; the
-hammer's grasps, and the side the camera is taken from, are overridden below) and
+hammer's and the camera's grasps are overridden below) and
 the power synergy `placement.POWER_GRASP`; the mount is driven by `placement.arm_control`
 through `placement.ArmIK`.
 
@@ -50,15 +50,14 @@ REACHED = 0.005  # IK position error (m) below which a grasp point counts as rea
 # from the centre of mass towards the head, 3.5 cm back along the fingers, 0.75 cm to
 # the thumb side. A tighter wrap (finger J0-J2 closed to 1.6 rad, the ctrl limit) did
 # not help. The success of each choice: results/README.md, 'Scripted expert'.
+# Camera: the same four diagonals of its long axis (the 11 cm side), at its centre. The
+# library's grasp across the long axis, lens towards the fingertips, failed most where the
+# arm reached it exactly; the episodes where the arm clipped its yaw by 0.3-1.3 rad never
+# failed (results/README.md, 'Scripted expert').
+_DIAGONALS = (45, 135, -45, -135)
 _HAMMER = placement.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)
-DEMO_GRASPS = {"hammer": tuple(_HAMMER._replace(yaw_offset=np.radians(offset))
-                               for offset in (45, 135, -45, -135))}
-# Which way round (of the pi symmetry) to take an asymmetric object: the preferred hand
-# yaw is the long axis' yaw + the grasp's yaw offset + this, clipped to the arm's
-# `placement.YAW_RANGE` (turning by pi instead would align better, but measured worse).
-# Camera: lens (+y) towards the fingertips; episodes with the lens on the thumb side
-# failed more often (results/README.md, 'Scripted expert').
-PREFERRED_SIDE = {"camera": 0.0}
+DEMO_GRASPS = {name: tuple(grasp._replace(yaw_offset=np.radians(offset)) for offset in _DIAGONALS)
+               for name, grasp in (("hammer", _HAMMER), ("camera", placement.TOP_GRASPS["camera"][0]))}
 # Camera: closing over 35 steps instead of 25 (results/README.md, 'Scripted expert').
 OBJECT_CLOSE_STEPS = {"camera": 35}
 
@@ -91,9 +90,6 @@ def plan_grasp(physics, task, ik: placement.ArmIK) -> GraspPlan:
     top_grasp, best_yaw = placement.choose_top_grasp(name, axis_yaw)
     if name in DEMO_GRASPS:
         top_grasp, best_yaw = _choose_demo_grasp(physics, task, ik, DEMO_GRASPS[name], axis_yaw)
-    if name in PREFERRED_SIDE:
-        preferred = axis_yaw + top_grasp.yaw_offset + PREFERRED_SIDE[name]
-        best_yaw = float(np.clip(np.angle(np.exp(1j * preferred)), *placement.YAW_RANGE))
     # Near the workspace's edge the arm cannot also turn the hand that far: give up
     # yaw (alignment) before position.
     for yaw in np.linspace(best_yaw, 0.0, 9):

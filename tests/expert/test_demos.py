@@ -8,11 +8,12 @@ from tdrl_suite.agents import TaskEnvironmentFactory, npg
 from tdrl_suite.experiments import agent_setup
 from tdrl_suite.expert import demos
 
-# Success over the 100 demonstration seeds of training seed 0, measured on 15 Dec 2026
-# (results/README.md, 'Scripted expert'). Other sets of 100 seeds give hammer and camera
-# up to 0.98 and 0.92: the slow test's floor sits below that spread.
+# Success over the 100 demonstration seeds of training seed 0, measured on 15 Dec 2026,
+# the camera's on 17 Dec 2026 with its diagonal grasps (results/README.md, 'Scripted
+# expert'). Other sets of 100 seeds give the hammer up to 0.98: the slow test's floor sits
+# below that spread.
 MEASURED_SUCCESS = {"relocate_apple": 1.0, "relocate_banana": 0.99, "relocate_light_bulb": 0.99,
-                    "relocate_camera": 0.89, "relocate_hammer": 0.88, "relocate_bottle": 0.94}
+                    "relocate_camera": 0.97, "relocate_hammer": 0.88, "relocate_bottle": 0.94}
 
 
 def _record(task_name, num_episodes, seed):
