@@ -58,14 +58,16 @@ def prepare_workdir(workdir: str, run_config: config_lib.ExperimentConfig, overw
 
 
 def build_learner(run_config: config_lib.ExperimentConfig, setup: agent_setup.AgentSetup,
-                  environment_factory, demonstrations=None):
+                  environment_factory, demonstrations=None, behaviour_clone: bool = True):
     """A freshly initialised learner for the run (restore a checkpoint into it to resume).
 
-    With demonstrations it is a DAPG learner, behaviour-cloned at construction.
+    With demonstrations it is a DAPG learner, behaviour-cloned at construction unless
+    ``behaviour_clone`` is False (a resumed run's checkpoint holds the cloned policy).
     """
     builder = npg.NPGBuilder(setup.npg_config)
     sizes = npg.policy_sizes(environment_factory(run_config.seed), setup.conditioner_factory)
-    return builder.make_learner(builder.make_networks(*sizes), run_config.seed, demonstrations)
+    return builder.make_learner(builder.make_networks(*sizes), run_config.seed, demonstrations,
+                                behaviour_clone=behaviour_clone)
 
 
 def latest_learner(workdir: str):
@@ -106,9 +108,16 @@ def run(run_config: config_lib.ExperimentConfig, workdir: str, overwrite: bool =
     if demonstrations is not None:
         log(f"learning from {len(demonstrations.episode_lengths)} demonstrations "
             f"({len(demonstrations.actions)} steps)")
-    learner = build_learner(run_config, setup, factory, demonstrations)
-    state = checkpoints.restore_latest(learner) or {
-        "iteration": 0, "total_steps": 0, "wall_seconds": 0.0, "eval_success_rate": None}
+    # Cloning takes minutes and a checkpoint overwrites what it learns: clone only when
+    # starting afresh, or when every checkpoint proves damaged.
+    learner = build_learner(run_config, setup, factory, demonstrations, behaviour_clone=latest is None)
+    state = checkpoints.restore_latest(learner)
+    if state is None and latest is not None:
+        learner = build_learner(run_config, setup, factory, demonstrations)
+    if state is None:
+        if demonstrations is not None and setup.npg_config.bc_epochs > 0:
+            log(f"behaviour-cloned the policy ({setup.npg_config.bc_epochs} epochs)")
+        state = {"iteration": 0, "total_steps": 0, "wall_seconds": 0.0, "eval_success_rate": None}
     start = state["iteration"]
     if start:
         log(f"resumed {workdir} from the checkpoint of iteration {start}")

@@ -217,6 +217,7 @@ def test_tdrl_dapg_resumes_with_its_recorded_demonstrations_and_matches_an_unint
     second = launch("run", *DAPG_ARGS, "--num_iterations=3", f"--workdir={resumed}")
     assert second.returncode == 0, second.stderr[-3000:]
     assert "from the checkpoint of iteration 1" in second.stdout
+    assert "behaviour-cloned" in first.stdout and "behaviour-cloned" not in second.stdout
     assert os.path.getmtime(demonstrations) == 0
     with open(demonstrations, "rb") as f:
         assert f.read() == recorded

@@ -34,8 +34,13 @@ class NPGBuilder:
         networks: networks_lib.NPGNetworks,
         seed: int,
         demonstrations: types.Demonstrations | None = None,
+        behaviour_clone: bool = True,
     ) -> learning.NPGLearner:
-        """An NPG learner; with demonstrations, DAPG: cloned first, then demo-augmented."""
+        """An NPG learner; with demonstrations, DAPG: cloned first, then demo-augmented.
+
+        ``behaviour_clone=False`` leaves the clone out, for a learner that a checkpoint
+        will overwrite anyway.
+        """
         c = self._config
         learner = learning.NPGLearner(
             networks,
@@ -46,7 +51,7 @@ class NPGBuilder:
             demo_weight_initial=c.demo_weight_initial,
             demo_weight_decay=c.demo_weight_decay,
         )
-        if demonstrations is not None and c.bc_epochs > 0:
+        if behaviour_clone and demonstrations is not None and c.bc_epochs > 0:
             learner.behaviour_clone(
                 demonstrations,
                 epochs=c.bc_epochs,

@@ -148,6 +148,23 @@ def test_behaviour_cloning_then_dapg_with_decaying_demo_weight():
         learner.behaviour_clone(demonstrations, epochs=1, batch_size=32, learning_rate=1e-3)
 
 
+def test_a_learner_built_to_be_restored_skips_the_clone_that_a_fresh_one_gets():
+    observations = np.random.default_rng(0).normal(size=(64, 4)).astype(np.float32)
+    demonstrations = _one_episode(observations, np.tanh(observations[:, :2]) * 0.5)
+    builder = NPGBuilder(NPGConfig(max_episode_steps=20, bc_epochs=2, bc_batch_size=32))
+    networks = builder.make_networks(4, 2)
+
+    def policy(**kwargs):
+        learner = builder.make_learner(networks, 0, **kwargs)
+        return jax.tree.leaves(learner.get_variables(["policy"])[0])
+
+    untrained = policy()
+    for restored, leaf in zip(policy(demonstrations=demonstrations, behaviour_clone=False), untrained):
+        np.testing.assert_array_equal(restored, leaf)
+    cloned = policy(demonstrations=demonstrations)
+    assert any(not np.array_equal(a, b) for a, b in zip(cloned, untrained))
+
+
 def test_demo_term_pulls_policy_towards_demonstrations():
     rng = np.random.default_rng(0)
     observations = rng.normal(size=(256, 4)).astype(np.float32)
