@@ -1,8 +1,8 @@
-"""Table 1 and Figure 4 (left) of the paper from a sweep directory.
+"""Table 1 and Figure 4 of the paper, and the time to 90 % success, from a sweep directory.
 
     python -m launch.report --sweep_dir=runs/sweep
 
-Writes ``table1.md``, ``table1.csv`` and ``figure4_left.png`` (see
+Writes ``table1.md``, ``table1.csv``, ``figure4.png`` and ``time_to_90.md`` (see
 ``tdrl_suite.experiments.reporting``) and prints the table.
 """
 
@@ -29,11 +29,12 @@ def main(argv):
     output_dir = _OUTPUT_DIR.value or _SWEEP_DIR.value
     os.makedirs(output_dir, exist_ok=True)
     md_path, csv_path = reporting.write_table1(*reporting.table1(runs), output_dir)
-    figure_path = os.path.join(output_dir, "figure4_left.png")
-    reporting.plot_return_curves(runs, figure_path)
+    figure_path = os.path.join(output_dir, "figure4.png")
+    reporting.plot_success_curves(runs, figure_path)
+    time_path = reporting.write_time_to_90(reporting.time_to_90(runs), output_dir)
     with open(md_path) as f:
         print(f.read(), end="")
-    print(f"wrote {md_path}, {csv_path} and {figure_path} from {len(runs)} runs")
+    print(f"wrote {md_path}, {csv_path}, {figure_path} and {time_path} from {len(runs)} runs")
 
 
 if __name__ == "__main__":

@@ -1,10 +1,13 @@
-"""Table 1 and Figure 4 (left) of the paper from the runs of a sweep directory.
+"""Table 1, Figure 4 and the time to 90 % success from the runs of a sweep directory.
 
 Table 1: evaluation success rate (``eval.json``), mean ± sample std over seeds,
 per object and agent, plus the mean over objects (mean ± std of the per-object
-means), as ``table1.md`` and ``table1.csv``. Figure 4 left: training return
-(``metrics.csv``) per iteration, mean ± std over seeds, one panel per object and
-one line per agent, as ``figure4_left.png``.
+means), as ``table1.md`` and ``table1.csv``. Figure 4: the stochastic policy's
+training success per iteration (``metrics.csv``) against environment steps,
+demonstration recording included, mean ± std over seeds, one panel per object and one
+line per agent, the clone's evaluation where there is one and the final evaluation
+marked, as ``figure4.png``. ``time_to_90.md``: the environment steps and wall-clock
+until the training success first reaches 90 %, per run.
 """
 
 import collections
@@ -14,6 +17,7 @@ import os
 
 import numpy as np
 
+from tdrl_suite import atomic
 from tdrl_suite.experiments import config as config_lib
 from tdrl_suite.experiments import metrics, run_experiment
 
@@ -21,7 +25,8 @@ MEAN_ROW = "mean over objects"
 
 
 def collect_runs(sweep_dir: str) -> list[dict]:
-    """task, agent, seed, success_rate, mean_return and return curve of each evaluated run."""
+    """Each evaluated run in ``sweep_dir``: its name (a linked run's own directory name),
+    task, agent, seed, final evaluation, the clone's evaluation and its training curve."""
     if not os.path.isdir(sweep_dir):
         raise config_lib.UsageError(f"sweep_dir {sweep_dir!r} is not a directory")
     runs = []
@@ -34,10 +39,19 @@ def collect_runs(sweep_dir: str) -> list[dict]:
         with open(eval_path) as f:
             summary = json.load(f)
         rows = metrics.read_metrics(os.path.join(workdir, metrics.METRICS_FILE))
+        trained = [row for row in rows if row["iteration"] >= 1]
+        clone = [row["eval_success_rate"] for row in rows if row["iteration"] == 0]
+        # The demonstrations' environment steps count towards the budget.
+        demonstration_steps = run_config.npg.num_demonstrations * run_config.horizon
         runs.append({
-            "task": run_config.task, "agent": run_config.agent, "seed": run_config.seed,
-            "success_rate": summary["success_rate"], "mean_return": summary["mean_return"],
-            "returns": np.array([row["episode_return_mean"] for row in rows], float),
+            "name": os.path.basename(os.path.realpath(workdir)), "task": run_config.task, "agent": run_config.agent,
+            "seed": run_config.seed, "success_rate": summary["success_rate"],
+            "eval_episodes": summary["episodes"], "mean_return": summary["mean_return"],
+            "demonstration_steps": demonstration_steps,
+            "clone_success": clone[0] if clone else None,
+            "steps": np.array([demonstration_steps + row["total_steps"] for row in trained], float),
+            "training_success": np.array([row["success_rate"] for row in trained], float),
+            "wall_seconds": np.array([row["wall_seconds"] for row in trained], float),
         })
     if not runs:
         raise config_lib.UsageError(f"no evaluated runs (config.json and eval.json) under {sweep_dir!r}")
@@ -48,6 +62,10 @@ def _object(task: str) -> str:
     return task[len("relocate_"):] if task.startswith("relocate_") else task
 
 
+def _agents(runs):
+    return sorted({run["agent"] for run in runs}, key=config_lib.AGENTS.index)
+
+
 def _mean_std(values) -> tuple[float, float]:
     values = np.asarray(values, float)
     return float(values.mean()), float(values.std(ddof=1)) if len(values) > 1 else 0.0
@@ -55,7 +73,7 @@ def _mean_std(values) -> tuple[float, float]:
 
 def table1(runs: list[dict]) -> tuple[list[str], list[dict]]:
     """(agents, rows): each row has ``object`` and per agent (mean, std, seeds) of success in %."""
-    agents = sorted({run["agent"] for run in runs}, key=config_lib.AGENTS.index)
+    agents = _agents(runs)
     grouped = collections.defaultdict(list)
     for run in runs:
         if run["success_rate"] is not None:
@@ -87,10 +105,10 @@ def write_table1(agents, rows, output_dir: str) -> tuple[str, str]:
     ]
     markdown += [f"| {row['object']} | " + " | ".join(cell(row[a]) for a in agents) + " |" for row in rows]
     md_path = os.path.join(output_dir, "table1.md")
-    with open(md_path, "w") as f:
+    with atomic.atomic_open(md_path, "w") as f:
         f.write("\n".join(markdown) + "\n")
     csv_path = os.path.join(output_dir, "table1.csv")
-    with open(csv_path, "w", newline="") as f:
+    with atomic.atomic_open(csv_path, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["object", "agent", "success_mean", "success_std", "num"])
         for row in rows:
@@ -100,8 +118,9 @@ def write_table1(agents, rows, output_dir: str) -> tuple[str, str]:
     return md_path, csv_path
 
 
-def plot_return_curves(runs: list[dict], path: str):
-    """Figure 4 left: training return per iteration, mean ± std over seeds, a panel per object."""
+def plot_success_curves(runs: list[dict], path: str):
+    """Figure 4: training success against environment steps, mean ± std over seeds,
+    a panel per object; circles mark the clones' evaluations, squares the final ones."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -110,25 +129,71 @@ def plot_return_curves(runs: list[dict], path: str):
     objects = sorted({_object(run["task"]) for run in runs})
     columns = min(3, len(objects))
     rows = -(-len(objects) // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4 * columns, 3 * rows), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.5 * columns, 3.3 * rows), squeeze=False)
     for ax, obj in zip(axes.flat, objects):
-        for agent in sorted({run["agent"] for run in runs}, key=config_lib.AGENTS.index):
-            curves = [run["returns"] for run in runs if _object(run["task"]) == obj and run["agent"] == agent]
-            if not curves:
+        for agent in _agents(runs):
+            group = [run for run in runs if _object(run["task"]) == obj and run["agent"] == agent]
+            if not group:
                 continue
-            length = min(len(curve) for curve in curves)  # Seeds may be at different iterations.
-            stacked = np.stack([curve[:length] for curve in curves])
+            length = min(len(run["steps"]) for run in group)  # Seeds may be at different iterations.
+            steps = group[0]["steps"][:length] / 1e6
+            stacked = 100 * np.stack([run["training_success"][:length] for run in group])
             mean, std = stacked.mean(axis=0), stacked.std(axis=0)
-            iterations = np.arange(1, length + 1)
-            ax.plot(iterations, mean, marker="o" if length < 20 else None,
-                    label=f"{agent} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
-            ax.fill_between(iterations, mean - std, mean + std, alpha=0.25)
+            line, = ax.plot(steps, mean, marker="o" if length < 20 else None,
+                            label=f"{agent} ({len(group)} seed{'s' if len(group) > 1 else ''})")
+            ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+            clones = [run["clone_success"] for run in group if run["clone_success"] is not None]
+            if clones:
+                ax.plot([group[0]["demonstration_steps"] / 1e6], [100 * np.mean(clones)], "o",
+                        color=line.get_color(), markerfacecolor="none")
+            final = 100 * np.array([run["success_rate"] for run in group])
+            ax.errorbar([group[0]["steps"][-1] / 1e6], [final.mean()], yerr=[final.std()], fmt="s",
+                        color=line.get_color(), capsize=3)
         ax.set_title(obj)
-        ax.set_xlabel("iteration")
-        ax.set_ylabel("training return")
-        ax.legend(fontsize="small")
+        ax.set_xlabel("million environment steps (demonstrations included)")
+        ax.set_xlim(left=0)
+        ax.set_ylabel("success (%)")
+        ax.set_ylim(-2, 102)
+        ax.legend(fontsize="small", loc="lower right")
     for ax in list(axes.flat)[len(objects):]:
         ax.set_visible(False)
     figure.tight_layout()
-    figure.savefig(path, dpi=100)
+    with atomic.atomic_path(path, suffix=".png") as temporary:
+        figure.savefig(temporary, dpi=100)
     plt.close(figure)
+
+
+def time_to_90(runs: list[dict], threshold: float = 0.9) -> list[dict]:
+    """Per run: environment steps and wall seconds at the first iteration whose training
+    success reaches ``threshold`` (None if none does), and the run's steps in all."""
+    table = []
+    for run in sorted(runs, key=lambda r: (_object(r["task"]), config_lib.AGENTS.index(r["agent"]), r["seed"])):
+        reached = np.flatnonzero(run["training_success"] >= threshold)
+        first = int(reached[0]) if reached.size else None
+        table.append({
+            "object": _object(run["task"]), "agent": run["agent"], "seed": run["seed"], "run": run["name"],
+            "steps": None if first is None else int(run["steps"][first]),
+            "wall_seconds": None if first is None else float(run["wall_seconds"][first]),
+            "total_steps": int(run["steps"][-1]) if len(run["steps"]) else 0,
+        })
+    return table
+
+
+def write_time_to_90(table: list[dict], output_dir: str) -> str:
+    """Writes time_to_90.md; returns its path."""
+    lines = [
+        "Environment steps (demonstration recording included) and wall-clock until the stochastic",
+        "policy's training success over one iteration's episodes first reaches 90 %. The wall-clock",
+        "is the training loop's (`metrics.csv`), without recording and cloning the demonstrations.",
+        "", "| object | agent | seed | run | steps to 90 % | wall to 90 % | steps in all |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in table:
+        steps = "not reached" if row["steps"] is None else f"{row['steps']:,}"
+        wall = "" if row["wall_seconds"] is None else f"{row['wall_seconds'] / 60:.1f} min"
+        lines.append(f"| {row['object']} | {row['agent']} | {row['seed']} | {row['run']} | {steps} | "
+                     f"{wall} | {row['total_steps']:,} |")
+    path = os.path.join(output_dir, "time_to_90.md")
+    with atomic.atomic_open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return path

@@ -161,10 +161,19 @@ def test_evaluation_scores_an_expert_1_and_a_still_hand_0():
     assert evaluation.summarize(results)["success_rate"] == 0.0
 
 
+def _run(task, agent, seed, success, training_success=(0.0, 0.0, 0.0), clone=None):
+    """A run as ``reporting.collect_runs`` gives it: 1000 demonstration steps, 100 per iteration."""
+    iterations = len(training_success)
+    return {"name": f"{task}_{agent}_{seed}", "task": task, "agent": agent, "seed": seed,
+            "success_rate": success, "eval_episodes": 100, "mean_return": 0.0,
+            "demonstration_steps": 1000, "clone_success": clone,
+            "steps": 1000 + 100 * np.arange(1, iterations + 1.0),
+            "training_success": np.asarray(training_success, float),
+            "wall_seconds": 60.0 * np.arange(1, iterations + 1.0)}
+
+
 def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():
-    def run(task, agent, seed, success):
-        return {"task": task, "agent": agent, "seed": seed, "success_rate": success,
-                "mean_return": 0.0, "returns": np.zeros(3)}
+    run = _run
 
     runs = [run("relocate_mug_like", "npg", 0, 0.2), run("relocate_mug_like", "npg", 1, 0.4),
             run("relocate_apple", "npg", 0, 0.9), run("relocate_apple", "tdrl", 0, 1.0)]
@@ -178,16 +187,27 @@ def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():
 
 
 def test_report_writes_markdown_csv_and_figure(tmp_path):
-    runs = [{"task": "relocate_apple", "agent": agent, "seed": seed, "success_rate": 0.5,
-             "mean_return": 0.0, "returns": np.linspace(0, seed + 1, 30)}
+    runs = [_run("relocate_apple", agent, seed, 0.5, np.linspace(0, 1, 30), clone=0.4)
             for agent in ("npg", "tdrl") for seed in range(2)]
     md_path, csv_path = reporting.write_table1(*reporting.table1(runs), str(tmp_path))
     with open(md_path) as f:
         assert "| apple | 50.0 ± 0.0 | 50.0 ± 0.0 |" in f.read()
     with open(csv_path) as f:
         assert len(list(csv.DictReader(f))) == 4
-    reporting.plot_return_curves(runs, str(tmp_path / "figure.png"))
+    reporting.plot_success_curves(runs, str(tmp_path / "figure.png"))
     assert iio.imread(str(tmp_path / "figure.png")).shape[2] in (3, 4)
+
+
+def test_time_to_90_is_the_first_iteration_at_90_percent_with_the_demonstrations_counted(tmp_path):
+    runs = [_run("relocate_apple", "tdrl_dapg", 0, 1.0, (0.5, 0.92, 0.85, 0.95)),
+            _run("relocate_camera", "tdrl_dapg", 0, 0.8, (0.5, 0.89, 0.8))]
+    table = reporting.time_to_90(runs)
+    assert [(row["object"], row["steps"], row["wall_seconds"], row["total_steps"]) for row in table] == [
+        ("apple", 1200, 120.0, 1400), ("camera", None, None, 1300)]
+    with open(reporting.write_time_to_90(table, str(tmp_path))) as f:
+        text = f.read()
+    assert "| apple | tdrl_dapg | 0 | relocate_apple_tdrl_dapg_0 | 1,200 | 2.0 min | 1,400 |" in text
+    assert "| camera | tdrl_dapg | 0 | relocate_camera_tdrl_dapg_0 | not reached |  | 1,300 |" in text
 
 
 def test_pose_inset_draws_current_angles_as_bars_and_targets_as_ticks():

@@ -38,8 +38,10 @@ def test_sweep_resumes_the_grid_and_report_builds_table1_from_two_runs(sweep_dir
         rows = list(csv.DictReader(f))
     assert [(r["object"], r["agent"], r["num"]) for r in rows] == [
         ("camera", "npg", "2"), ("mean over objects", "npg", "1")]
-    figure = iio.imread(os.path.join(sweep_dir, "figure4_left.png"))
+    figure = iio.imread(os.path.join(sweep_dir, "figure4.png"))
     assert figure.ndim == 3 and figure.shape[0] > 100
+    with open(os.path.join(sweep_dir, "time_to_90.md")) as f:
+        assert f"| camera | npg | 1 | {TINY_TASK}_npg_1 | not reached |" in f.read()
 
 
 def test_sweep_refuses_unknown_names_before_running_anything(tmp_path):
