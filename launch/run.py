@@ -40,11 +40,15 @@ _PRESET = flags.DEFINE_string(
 _REWARD = flags.DEFINE_string(
     "reward", None, "Relocate reward override (dense, sparse, pose); default: the agent's "
     f"({', '.join(f'{a}: {r}' for a, r in config_lib.AGENT_REWARDS.items())}).")
+_POSE_PRIOR = flags.DEFINE_string(
+    "pose_prior", "transformer", f"T-DRL's target pose, one of {', '.join(config_lib.POSE_PRIORS)}: "
+    "the pose transformer on the perceived affordances, or the mean training pose (an ablation).")
 _NUM_ACTORS = flags.DEFINE_integer("num_actors", 1, "Episode workers.")
 _BACKEND = flags.DEFINE_string("backend", "local", f"One of {', '.join(config_lib.BACKENDS)}.")
 _RAY_ADDRESS = flags.DEFINE_string("ray_address", None, "A Ray cluster to join (default: start one).")
 _WORKDIR = flags.DEFINE_string(
-    "workdir", None, "Run directory (default ./runs/<task>_<agent>_<seed>).")
+    "workdir", None, "Run directory (default ./runs/<task>_<variant>_<seed>, the variant being the "
+    "agent unless --reward or --pose_prior differ from its defaults).")
 _OVERWRITE = flags.DEFINE_boolean(
     "overwrite", False, "Replace a run with a different config in --workdir.")
 
@@ -120,7 +124,7 @@ def config_from_flags() -> config_lib.ExperimentConfig:
         budget={name: holder.value for name, holder in _PRESET_FLAGS.items()},
         npg_settings={name: holder.value for name, holder in _CONFIG_FLAGS.items()
                       if holder.value is not None},
-        num_actors=_NUM_ACTORS.value, backend=_BACKEND.value,
+        pose_prior=_POSE_PRIOR.value, num_actors=_NUM_ACTORS.value, backend=_BACKEND.value,
         ray_address=_RAY_ADDRESS.value)
 
 

@@ -1,10 +1,13 @@
-"""The paper's experiment grid: objects x agents x seeds, each trained then evaluated.
+"""The paper's experiment grid: objects x agent variants x seeds, each trained then evaluated.
 
     python -m launch.sweep --tasks=all --agents=tdrl,npg --seeds=3            # one after another
     python -m launch.sweep --tasks=all --agents=tdrl,npg --seeds=3 --backend=ray
+    python -m launch.sweep --agents=tdrl_dapg,tdrl_dapg_dense,tdrl_dapg_mean_pose --seeds=1
 
+``--agents`` names variants (``config.VARIANTS``): an agent with the settings that
+differ from its defaults, e.g. ``tdrl_dapg_dense`` (the dense reward instead of Eq. 6).
 Each cell is ``python -m launch.run`` then ``python -m launch.evaluate`` in its own
-process, in ``<sweep_dir>/<task>_<agent>_<seed>`` (output in ``train.log``).
+process, in ``<sweep_dir>/<task>_<variant>_<seed>`` (output in ``train.log``).
 Re-running the sweep skips finished cells (evaluated at their final iteration)
 and resumes interrupted ones from their checkpoints.
 """
@@ -22,7 +25,8 @@ from tdrl_suite.experiments import agent_setup, environments, run_experiment
 from tdrl_suite.experiments import config as config_lib
 
 _TASKS = flags.DEFINE_list("tasks", ["all"], "Tasks, or 'all' for the six Relocate objects.")
-_AGENTS = flags.DEFINE_list("agents", ["tdrl", "npg"], f"Agents among {', '.join(config_lib.AGENTS)}.")
+_AGENTS = flags.DEFINE_list("agents", ["tdrl", "npg"],
+                            f"Agent variants among {', '.join(config_lib.VARIANTS)}.")
 _SEEDS = flags.DEFINE_integer("seeds", 3, "Seeds 0 .. seeds-1 per task and agent.")
 _SWEEP_DIR = flags.DEFINE_string("sweep_dir", os.path.join("runs", "sweep"), "Where the runs go.")
 _BACKEND = flags.DEFINE_enum("backend", "local", ["local", "ray"],
@@ -86,10 +90,10 @@ def make_grid(task_names, agent_names, num_seeds, sweep_dir, preset, overrides,
     task_names = list(tasks.ALL_TASKS) if task_names == ["all"] else task_names
     for task in task_names:
         environments.check_task(task)
-    for agent in agent_names:
-        if agent not in config_lib.AGENTS:
+    for variant in agent_names:
+        if variant not in config_lib.VARIANTS:
             raise config_lib.UsageError(
-                f"unknown agent {agent!r}; valid agents: {', '.join(config_lib.AGENTS)}")
+                f"unknown agent {variant!r}; valid agents: {', '.join(config_lib.VARIANTS)}")
     if num_seeds < 1:
         raise config_lib.UsageError(f"--seeds must be at least 1, got {num_seeds}")
     if eval_episodes < 1:
@@ -97,17 +101,20 @@ def make_grid(task_names, agent_names, num_seeds, sweep_dir, preset, overrides,
     given = {name: value for name, value in overrides.items() if value is not None}
     cells = []
     for task in task_names:
-        for agent in agent_names:
+        for variant in agent_names:
+            agent, settings = config_lib.VARIANTS[variant]
             # The config launch.run builds from these flags (seed aside): checks them, and
             # gives the iteration count a finished cell reaches.
-            config = config_lib.make_config(task, agent, 0, preset, None, given, {})
+            config = config_lib.make_config(task, agent, 0, preset, settings.get("reward"), given, {},
+                                            **{k: v for k, v in settings.items() if k != "reward"})
             agent_setup.make_agent(config)
             for seed in range(num_seeds):
                 run_args = (f"--task={task}", f"--agent={agent}", f"--seed={seed}",
-                            f"--preset={preset}", *(f"--{k}={v}" for k, v in sorted(given.items())))
-                name = f"{task.replace(':', '-')}_{agent}_{seed}"
+                            f"--preset={preset}", *(f"--{k}={v}" for k, v in sorted(settings.items())),
+                            *(f"--{k}={v}" for k, v in sorted(given.items())))
+                seeded = dataclasses.replace(config, seed=seed)
                 # Absolute: Ray runs cells from its own working directory.
-                workdir = os.path.abspath(os.path.join(sweep_dir, name))
+                workdir = os.path.abspath(os.path.join(sweep_dir, seeded.run_name()))
                 cells.append(Cell(task, agent, seed, workdir, run_args,
                                   config.num_iterations, eval_episodes))
     return cells

@@ -105,6 +105,25 @@ class PoseConditioner(interfaces.EpisodeConditioner):
         return pose, extras
 
 
+class MeanPoseConditioner(interfaces.EpisodeConditioner):
+    """Sets the mean of the object's training poses in every episode: no perception, no
+    prior. The ablation that isolates what the transformer adds over a fixed pose."""
+
+    feature_size = len(FINGER_JOINTS)
+
+    def __init__(self, environment, training_poses: np.ndarray):
+        self._environment = environment
+        training_poses = np.asarray(training_poses, np.float32)
+        if training_poses.ndim != 2 or training_poses.shape[1] != self.feature_size:
+            raise ValueError(f"training poses must be (K, {self.feature_size}), got {training_poses.shape}")
+        self._pose = training_poses.mean(axis=0)
+
+    def __call__(self, timestep, rng):
+        del timestep, rng
+        self._environment.task.set_target_pose(self._pose)
+        return self._pose.copy(), {"target_pose": self._pose.copy()}
+
+
 @dataclasses.dataclass(frozen=True)
 class PoseConditionerFactory:
     """Picklable ``environment -> PoseConditioner``; loads the prior and library in the worker.
@@ -113,11 +132,14 @@ class PoseConditionerFactory:
       object_name: the prop whose grasp library gives the reference poses.
       prior_path: pose-prior checkpoint; None for the shipped one.
       library_path: grasp-library file; None for the shipped one.
+      pose_prior: 'transformer' (``PoseConditioner`` with the prior at ``prior_path``) or
+        'mean_pose' (``MeanPoseConditioner``).
     """
 
     object_name: str
     prior_path: str | None = None
     library_path: str | None = None
+    pose_prior: str = "transformer"
 
     feature_size = len(FINGER_JOINTS)
 
@@ -126,5 +148,9 @@ class PoseConditionerFactory:
         from tdrl_suite.models import PosePrior
 
         library = grasps.load_library(self.object_name, self.library_path)
-        prior = PosePrior.load(self.prior_path)
-        return PoseConditioner(environment, prior, library.finger_poses[library.split == "train"])
+        training_poses = library.finger_poses[library.split == "train"]
+        if self.pose_prior == "mean_pose":
+            return MeanPoseConditioner(environment, training_poses)
+        if self.pose_prior == "transformer":
+            return PoseConditioner(environment, PosePrior.load(self.prior_path), training_poses)
+        raise ValueError(f"unknown pose prior {self.pose_prior!r}; valid: transformer, mean_pose")

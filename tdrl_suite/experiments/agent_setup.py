@@ -46,7 +46,8 @@ def make_agent(config: ExperimentConfig) -> AgentSetup:
     if config.agent != "npg":
         from tdrl_suite.agents import tdrl
 
-        factories.append(tdrl.PoseConditionerFactory(config.task[len("relocate_"):]))
+        factories.append(tdrl.PoseConditionerFactory(config.task[len("relocate_"):],
+                                                     pose_prior=config.pose_prior))
     if config.npg.observe_expert_plan:
         if config.is_dmc:
             raise UsageError(f"--config.observe_expert_plan needs a Relocate task's scripted "

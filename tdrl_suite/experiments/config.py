@@ -21,6 +21,19 @@ DMC_PREFIX = "dmc:"
 
 # The reward each agent trains on, as the paper compares them (NPG on r_o:t, T-DRL on Eq. 6).
 AGENT_REWARDS = {"npg": "sparse", "tdrl": "pose", "tdrl_dapg": "pose"}
+# Where a T-DRL agent's per-episode target pose comes from: the pose transformer on the
+# perceived affordances, or the mean of the object's training grasps (the ablation that
+# isolates what the transformer adds over a fixed pose; ``agents.tdrl``).
+POSE_PRIORS = ("transformer", "mean_pose")
+# Named settings of the agents, as the paper's Table 1 and its ablations compare them:
+# name -> (agent, the settings that differ from that agent's defaults).
+VARIANTS = {
+    "tdrl_dapg": ("tdrl_dapg", {}),
+    "tdrl_dapg_dense": ("tdrl_dapg", {"reward": "dense"}),
+    "tdrl_dapg_mean_pose": ("tdrl_dapg", {"pose_prior": "mean_pose"}),
+    "tdrl": ("tdrl", {}),
+    "npg": ("npg", {}),
+}
 
 # Preset values for the flags a user leaves unset. A preset gives its budget either in
 # environment steps (demonstration recording included; the iterations follow from the
@@ -39,7 +52,7 @@ class UsageError(ValueError):
     """A bad flag value or workdir; ``launch`` commands report it in one line and exit 2."""
 
 
-RESULT_FIELDS = ("task", "agent", "seed", "num_episodes", "horizon", "reward")
+RESULT_FIELDS = ("task", "agent", "seed", "num_episodes", "horizon", "reward", "pose_prior")
 CONFIG_FILE = "config.json"
 
 
@@ -55,6 +68,7 @@ class ExperimentConfig:
       num_episodes: episodes per iteration.
       horizon: steps per episode.
       reward: the task's reward kind; None for dm_control suite tasks.
+      pose_prior: one of ``POSE_PRIORS``, for the agents with a pose conditioner.
       num_actors: episode workers.
       backend: where episodes run, one of ``BACKENDS``.
       ray_address: a Ray cluster to join (None: a local one).
@@ -74,6 +88,7 @@ class ExperimentConfig:
     num_episodes: int
     horizon: int
     reward: str | None
+    pose_prior: str = "transformer"
     num_actors: int = 1
     backend: str = "local"
     ray_address: str | None = None
@@ -91,6 +106,11 @@ class ExperimentConfig:
             raise UsageError(f"unknown backend {self.backend!r}; valid backends: {', '.join(BACKENDS)}")
         if self.preset not in PRESETS:
             raise UsageError(f"unknown preset {self.preset!r}; valid presets: {', '.join(PRESETS)}")
+        if self.pose_prior not in POSE_PRIORS:
+            raise UsageError(f"unknown pose prior {self.pose_prior!r}; valid pose priors: "
+                             f"{', '.join(POSE_PRIORS)}")
+        if self.agent == "npg" and self.pose_prior != "transformer":
+            raise UsageError("agent 'npg' has no pose prior; --pose_prior is for agents tdrl and tdrl_dapg")
         for name in ("num_iterations", "num_episodes", "horizon", "num_actors", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
@@ -130,9 +150,22 @@ class ExperimentConfig:
     def result_fields(self) -> dict:
         return {name: getattr(self, name) for name in RESULT_FIELDS}
 
+    def variant(self) -> str:
+        """The name in ``VARIANTS`` of this run's agent and settings, or the agent followed
+        by the settings that differ from its defaults (e.g. ``tdrl_sparse``)."""
+        settings = {}
+        if not self.is_dmc and self.reward != AGENT_REWARDS[self.agent]:
+            settings["reward"] = self.reward
+        if self.pose_prior != "transformer":
+            settings["pose_prior"] = self.pose_prior
+        for name, variant in VARIANTS.items():
+            if variant == (self.agent, settings):
+                return name
+        return "_".join([self.agent, *settings.values()])
+
     def run_name(self) -> str:
-        """``<task>_<agent>_<seed>``, safe as a directory name."""
-        return f"{self.task.replace(':', '-')}_{self.agent}_{self.seed}"
+        """``<task>_<variant>_<seed>``, safe as a directory name."""
+        return f"{self.task.replace(':', '-')}_{self.variant()}_{self.seed}"
 
 
 def make_config(task: str, agent: str | None, seed: int, preset: str, reward: str | None,
@@ -148,7 +181,7 @@ def make_config(task: str, agent: str | None, seed: int, preset: str, reward: st
       npg_settings: ``NPGConfig`` fields over the agent's recipe; a list (of a
         comma-separated flag) becomes a tuple of ints. num_trajectories and
         max_episode_steps are one setting with num_episodes and horizon.
-      **run_settings: num_actors, backend, ray_address.
+      **run_settings: pose_prior, num_actors, backend, ray_address.
     """
     if preset not in PRESETS:
         raise UsageError(f"unknown preset {preset!r}; valid presets: {', '.join(PRESETS)}")

@@ -26,7 +26,8 @@ MEAN_ROW = "mean over objects"
 
 def collect_runs(sweep_dir: str) -> list[dict]:
     """Each evaluated run in ``sweep_dir``: its name (a linked run's own directory name),
-    task, agent, seed, final evaluation, the clone's evaluation and its training curve."""
+    task, agent (its variant, ``ExperimentConfig.variant``), seed, final evaluation, the
+    clone's evaluation and its training curve."""
     if not os.path.isdir(sweep_dir):
         raise config_lib.UsageError(f"sweep_dir {sweep_dir!r} is not a directory")
     runs = []
@@ -44,7 +45,8 @@ def collect_runs(sweep_dir: str) -> list[dict]:
         # The demonstrations' environment steps count towards the budget.
         demonstration_steps = run_config.npg.num_demonstrations * run_config.horizon
         runs.append({
-            "name": os.path.basename(os.path.realpath(workdir)), "task": run_config.task, "agent": run_config.agent,
+            "name": os.path.basename(os.path.realpath(workdir)), "task": run_config.task,
+            "agent": run_config.variant(),
             "seed": run_config.seed, "success_rate": summary["success_rate"],
             "eval_episodes": summary["episodes"], "mean_return": summary["mean_return"],
             "demonstration_steps": demonstration_steps,
@@ -62,8 +64,14 @@ def _object(task: str) -> str:
     return task[len("relocate_"):] if task.startswith("relocate_") else task
 
 
+def _variant_order(name: str):
+    """``config.VARIANTS``' order, other variants after them by name."""
+    names = list(config_lib.VARIANTS)
+    return (names.index(name) if name in names else len(names), name)
+
+
 def _agents(runs):
-    return sorted({run["agent"] for run in runs}, key=config_lib.AGENTS.index)
+    return sorted({run["agent"] for run in runs}, key=_variant_order)
 
 
 def _mean_std(values) -> tuple[float, float]:
@@ -167,7 +175,7 @@ def time_to_90(runs: list[dict], threshold: float = 0.9) -> list[dict]:
     """Per run: environment steps and wall seconds at the first iteration whose training
     success reaches ``threshold`` (None if none does), and the run's steps in all."""
     table = []
-    for run in sorted(runs, key=lambda r: (_object(r["task"]), config_lib.AGENTS.index(r["agent"]), r["seed"])):
+    for run in sorted(runs, key=lambda r: (_object(r["task"]), _variant_order(r["agent"]), r["seed"])):
         reached = np.flatnonzero(run["training_success"] >= threshold)
         first = int(reached[0]) if reached.size else None
         table.append({

@@ -1,5 +1,7 @@
 """The T-DRL conditioner on a real Relocate task, real perception and a real (untrained) prior."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -106,6 +108,21 @@ def test_tdrl_iteration_runs_end_to_end(conditioner_factory):
     )
     assert learner.version == 1 and np.isfinite(history[0]["episode_return_mean"])
     assert learner.get_variables(["policy"])[0]["params"]["hidden_0"]["kernel"].shape[0] == 83 + 22
+
+
+def test_the_mean_pose_ablation_sets_the_mean_training_pose_in_every_episode(conditioner_factory):
+    factory = dataclasses.replace(conditioner_factory, pose_prior="mean_pose")
+    worker = _worker(factory)
+    library = grasps.load_library("apple", factory.library_path)
+    mean = library.finger_poses[library.split == "train"].astype(np.float32).mean(axis=0)
+    for seed in (5, 6):
+        trajectory = worker.run_episode(seed)
+        np.testing.assert_allclose(trajectory.extras["target_pose"], mean, rtol=1e-6)
+        np.testing.assert_array_equal(worker.environment.task.target_pose, trajectory.extras["target_pose"])
+        np.testing.assert_array_equal(trajectory.observations[:, -22:],
+                                      np.tile(trajectory.extras["target_pose"], (201, 1)))
+    with pytest.raises(ValueError, match="unknown pose prior 'median'; valid: transformer, mean_pose"):
+        dataclasses.replace(conditioner_factory, pose_prior="median")(ENVIRONMENT(0))
 
 
 def test_conditioner_rejects_too_few_training_grasps(conditioner_factory):

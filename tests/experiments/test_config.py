@@ -50,3 +50,25 @@ def test_either_spelling_of_the_budget_replaces_the_presets_but_not_both():
                                dict(UNSET, num_iterations=7, env_steps=10_000), {})
     with pytest.raises(config_lib.UsageError, match=r"unknown budget settings \['iterations'\]"):
         config_lib.make_config("relocate_apple", "npg", 0, "quick", None, {"iterations": 7}, {})
+
+
+def test_a_runs_variant_names_its_agent_and_the_settings_that_differ_from_the_agents():
+    def variant(agent, reward=None, **settings):
+        return config_lib.make_config("relocate_apple", agent, 2, "quick", reward, UNSET, {},
+                                      **settings).run_name()
+
+    assert variant("tdrl_dapg") == "relocate_apple_tdrl_dapg_2"
+    assert variant("tdrl_dapg", "pose") == "relocate_apple_tdrl_dapg_2"
+    assert variant("tdrl_dapg", "dense") == "relocate_apple_tdrl_dapg_dense_2"
+    assert variant("tdrl_dapg", pose_prior="mean_pose") == "relocate_apple_tdrl_dapg_mean_pose_2"
+    assert variant("tdrl", "sparse", pose_prior="mean_pose") == "relocate_apple_tdrl_sparse_mean_pose_2"
+    assert variant("npg") == "relocate_apple_npg_2"
+    for name, (agent, settings) in config_lib.VARIANTS.items():
+        reward = settings.get("reward")
+        others = {k: v for k, v in settings.items() if k != "reward"}
+        assert variant(agent, reward, **others) == f"relocate_apple_{name}_2"
+    with pytest.raises(config_lib.UsageError, match="unknown pose prior 'median'; valid pose priors: "
+                                                     "transformer, mean_pose"):
+        variant("tdrl", pose_prior="median")
+    with pytest.raises(config_lib.UsageError, match="agent 'npg' has no pose prior"):
+        variant("npg", pose_prior="mean_pose")

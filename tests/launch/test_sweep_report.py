@@ -52,3 +52,17 @@ def test_sweep_refuses_unknown_names_before_running_anything(tmp_path):
         result = launch("sweep", *args, f"--sweep_dir={tmp_path / 'sweep'}")
         assert result.returncode == 2 and message in result.stderr, result.stderr
     assert not os.path.exists(tmp_path / "sweep")
+
+
+def test_sweep_cells_of_the_ablations_name_their_variant_and_pass_its_flags(tmp_path):
+    from launch import sweep
+
+    cells = sweep.make_grid(["relocate_apple"], ["tdrl_dapg", "tdrl_dapg_dense", "tdrl_dapg_mean_pose"], 2,
+                            str(tmp_path), "quick", {"num_iterations": 3}, 100)
+    assert [os.path.basename(cell.workdir) for cell in cells] == [
+        "relocate_apple_tdrl_dapg_0", "relocate_apple_tdrl_dapg_1",
+        "relocate_apple_tdrl_dapg_dense_0", "relocate_apple_tdrl_dapg_dense_1",
+        "relocate_apple_tdrl_dapg_mean_pose_0", "relocate_apple_tdrl_dapg_mean_pose_1"]
+    assert "--reward=dense" in cells[2].run_args and "--agent=tdrl_dapg" in cells[2].run_args
+    assert "--pose_prior=mean_pose" in cells[5].run_args and "--seed=1" in cells[5].run_args
+    assert all(cell.num_iterations == 3 for cell in cells)
