@@ -53,13 +53,13 @@ REACHED = 0.005  # IK position error (m) below which a grasp point counts as rea
 # Camera: the same four diagonals of its long axis (the 11 cm side), at its centre. The
 # library's grasp across the long axis, lens towards the fingertips, failed most where the
 # arm reached it exactly; the episodes where the arm clipped its yaw by 0.3-1.3 rad never
-# failed (results/README.md, 'Scripted expert').
+# failed. The diagonal holds with the common 25-step close: the 35 steps the former grasp
+# took left a deterministic clone, ~10 steps slower than the expert, too little time at
+# the target (results/README.md, 'Scripted expert' and session 10).
 _DIAGONALS = (45, 135, -45, -135)
 _HAMMER = placement.TopGrasp(0.0, 0.03, 0.0, -0.035, -0.0075)
 DEMO_GRASPS = {name: tuple(grasp._replace(yaw_offset=np.radians(offset)) for offset in _DIAGONALS)
                for name, grasp in (("hammer", _HAMMER), ("camera", placement.TOP_GRASPS["camera"][0]))}
-# Camera: closing over 35 steps instead of 25 (results/README.md, 'Scripted expert').
-OBJECT_CLOSE_STEPS = {"camera": 35}
 
 
 def _smooth(fraction: float) -> float:
@@ -141,7 +141,6 @@ class ScriptedPolicy:
         physics = self._env.physics
         self.plan = plan_grasp(physics, self._task, self._ik)
         self._yaw, self._grasp_point = self.plan.yaw, self.plan.grasp_point
-        self._close_steps = OBJECT_CLOSE_STEPS.get(self._task.object_name, CLOSE_STEPS)
         self._start = self._task.palm_position(physics)
         self._target = self._task.target_position(physics)
         self._carry_offset = None
@@ -179,9 +178,9 @@ class ScriptedPolicy:
                 self._enter("close")
             return self._grasp_point, placement.PRESHAPE
         if phase == "close":
-            if t >= self._close_steps:
+            if t >= CLOSE_STEPS:
                 self._enter("carry")
-            s = min(1.0, t / (self._close_steps - 5))
+            s = min(1.0, t / (CLOSE_STEPS - 5))
             return self._grasp_point, placement.PRESHAPE + s * (self._closed_pose - placement.PRESHAPE)
         if self._carry_offset is None:
             # Carry the object (not the palm) to the target: keep the offset it has now.
