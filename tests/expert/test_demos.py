@@ -9,11 +9,11 @@ from tdrl_suite.experiments import agent_setup
 from tdrl_suite.expert import demos
 
 # Success over the 100 demonstration seeds of training seed 0, measured on 15 Dec 2026,
-# the camera's on 17 Dec 2026 with its diagonal grasps (results/README.md, 'Scripted
-# expert'). Other sets of 100 seeds give the hammer up to 0.98: the slow test's floor sits
-# below that spread.
+# the camera's on 17 Dec 2026 with its diagonal grasp and 25-step close (results/README.md,
+# 'Scripted expert' and session 10). Other sets of 100 seeds give the hammer up to 0.98:
+# the slow test's floor sits below that spread.
 MEASURED_SUCCESS = {"relocate_apple": 1.0, "relocate_banana": 0.99, "relocate_light_bulb": 0.99,
-                    "relocate_camera": 0.97, "relocate_hammer": 0.88, "relocate_bottle": 0.94}
+                    "relocate_camera": 0.95, "relocate_hammer": 0.88, "relocate_bottle": 0.94}
 
 
 def _record(task_name, num_episodes, seed):
@@ -25,10 +25,10 @@ def _record(task_name, num_episodes, seed):
 
 
 @pytest.mark.parametrize("task_name", tasks.ALL_TASKS)
-def test_scripted_policy_relocates_the_object_in_7_of_10_episodes(task_name):
-    # Ten episodes per task keep the default suite short; the 100-episode figures are
+def test_scripted_policy_relocates_the_object_in_5_of_6_episodes(task_name):
+    # Six episodes per task keep the default suite short; the 100-episode figures are
     # in the slow test.
-    assert _record(task_name, 10, seed=0).success.mean() >= 0.7
+    assert _record(task_name, 6, seed=0).success.sum() >= 5
 
 
 def test_scripted_policy_relocates_the_apple_every_time():

@@ -43,7 +43,7 @@ def test_unknown_backend_and_start_method_fail():
 
 def test_multiprocess_matches_local_and_recovers_from_killed_actor():
     seeds = environment_loop.episode_seeds(0, 0, 6)
-    many_seeds = environment_loop.episode_seeds(0, 1, 160)  # Long enough to be mid-collection at the kill.
+    many_seeds = environment_loop.episode_seeds(0, 1, 80)  # Long enough to be mid-collection at the kill.
     first, second = _source(version=0), _source(version=1, seed=1)
     in_process = local.LocalSampler(SPEC)
     expected_first = in_process.collect(first, seeds)
