@@ -28,7 +28,7 @@ def main(argv):
         sys.exit(2)
     output_dir = _OUTPUT_DIR.value or _SWEEP_DIR.value
     os.makedirs(output_dir, exist_ok=True)
-    md_path, csv_path = reporting.write_table1(*reporting.table1(runs), output_dir)
+    md_path, csv_path = reporting.write_table1(*reporting.table1(runs), output_dir, runs)
     figure_path = os.path.join(output_dir, "figure4.png")
     reporting.plot_success_curves(runs, figure_path)
     time_path = reporting.write_time_to_90(reporting.time_to_90(runs), output_dir)

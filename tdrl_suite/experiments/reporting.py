@@ -22,6 +22,13 @@ from tdrl_suite.experiments import config as config_lib
 from tdrl_suite.experiments import metrics, run_experiment
 
 MEAN_ROW = "mean over objects"
+# The paper's Table 1 (success %, after ~1e9 simulator steps per policy), beside ours.
+PAPER_TABLE1 = {
+    "paper T-DRL": {"apple": 94.7, "banana": 92.6, "hammer": 94.4, "light_bulb": 87.6,
+                    "bottle": 90.4, "camera": 81.2, MEAN_ROW: 90.1},
+    "paper NPG": {"apple": 91.6, "banana": 88.4, "hammer": 89.0, "light_bulb": 68.5,
+                  "bottle": 21.8, "camera": 32.4, MEAN_ROW: 65.3},
+}
 
 
 def collect_runs(sweep_dir: str) -> list[dict]:
@@ -101,17 +108,34 @@ def table1(runs: list[dict]) -> tuple[list[str], list[dict]]:
     return agents, rows + [mean_row]
 
 
-def write_table1(agents, rows, output_dir: str) -> tuple[str, str]:
-    """Writes table1.md and table1.csv; returns their paths."""
-    def cell(value):
-        return "n/a" if value is None else f"{value[0]:.1f} ± {value[1]:.1f}"
+def _span(values) -> str:
+    values = sorted(set(values))
+    return f"{values[0]:,}" if len(values) == 1 else f"{values[0]:,}–{values[-1]:,}"
 
-    markdown = [
-        "Success rate (%) over held-out evaluation episodes, mean ± std over seeds.", "",
-        "| object | " + " | ".join(agents) + " |",
-        "|---|" + "---|" * len(agents),
+
+def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) -> tuple[str, str]:
+    """Writes table1.md (with the paper's figures beside ours, and the budget and
+    evaluation protocol of ``runs`` when given) and table1.csv; returns their paths."""
+    def cell(value):
+        return "n/a" if value is None else f"{value[0]:.1f} ± {value[1]:.1f} ({value[2]})"
+
+    markdown = ["Success rate (%) of the deterministic policy over held-out evaluation episodes, "
+                "mean ± std over training seeds (their number in brackets; the mean row: over objects)."]
+    if runs:
+        markdown.append(
+            f"Budget: {_span(int(run['steps'][-1]) for run in runs if len(run['steps']))} environment "
+            f"steps per run, demonstrations included; {_span(run['eval_episodes'] for run in runs)} "
+            "evaluation episodes per run. The paper's columns: its Table 1, after ~1e9 steps per policy.")
+    columns = [*agents, *PAPER_TABLE1]
+    markdown += [
+        "",
+        "| object | " + " | ".join(columns) + " |",
+        "|---|" + "---|" * len(columns),
     ]
-    markdown += [f"| {row['object']} | " + " | ".join(cell(row[a]) for a in agents) + " |" for row in rows]
+    for row in rows:
+        ours = [cell(row[a]) for a in agents]
+        paper = [f"{table[row['object']]:.1f}" if row["object"] in table else "" for table in PAPER_TABLE1.values()]
+        markdown.append(f"| {row['object']} | " + " | ".join(ours + paper) + " |")
     md_path = os.path.join(output_dir, "table1.md")
     with atomic.atomic_open(md_path, "w") as f:
         f.write("\n".join(markdown) + "\n")

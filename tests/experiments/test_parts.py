@@ -189,9 +189,13 @@ def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():
 def test_report_writes_markdown_csv_and_figure(tmp_path):
     runs = [_run("relocate_apple", agent, seed, 0.5, np.linspace(0, 1, 30), clone=0.4)
             for agent in ("npg", "tdrl") for seed in range(2)]
-    md_path, csv_path = reporting.write_table1(*reporting.table1(runs), str(tmp_path))
+    md_path, csv_path = reporting.write_table1(*reporting.table1(runs), str(tmp_path), runs)
     with open(md_path) as f:
-        assert "| apple | 50.0 ± 0.0 | 50.0 ± 0.0 |" in f.read()
+        table = f.read()
+    assert "| object | tdrl | npg | paper T-DRL | paper NPG |" in table
+    assert "| apple | 50.0 ± 0.0 (2) | 50.0 ± 0.0 (2) | 94.7 | 91.6 |" in table
+    assert "| mean over objects | 50.0 ± 0.0 (1) | 50.0 ± 0.0 (1) | 90.1 | 65.3 |" in table
+    assert "Budget: 4,000 environment steps per run, demonstrations included; 100 evaluation" in table
     with open(csv_path) as f:
         assert len(list(csv.DictReader(f))) == 4
     reporting.plot_success_curves(runs, str(tmp_path / "figure.png"))

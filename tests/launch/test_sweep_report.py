@@ -32,8 +32,8 @@ def test_sweep_resumes_the_grid_and_report_builds_table1_from_two_runs(sweep_dir
     with open(os.path.join(sweep_dir, "table1.md")) as f:
         table = f.read()
     assert "| object | npg |" in table
-    assert re.search(r"\| camera \| 0\.0 ± 0\.0 \|", table)
-    assert re.search(r"\| mean over objects \| 0\.0 ± 0\.0 \|", table)
+    assert re.search(r"\| camera \| 0\.0 ± 0\.0 \(2\) \| 81\.2 \| 32\.4 \|", table)
+    assert re.search(r"\| mean over objects \| 0\.0 ± 0\.0 \(1\) \| 90\.1 \| 65\.3 \|", table)
     with open(os.path.join(sweep_dir, "table1.csv")) as f:
         rows = list(csv.DictReader(f))
     assert [(r["object"], r["agent"], r["num"]) for r in rows] == [
