@@ -1,0 +1,19 @@
+"""The README's headline table is results/table1.md, and that is what results/sweep regenerates."""
+
+import pathlib
+
+from tdrl_suite.experiments import reporting
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+BEGIN, END = "<!-- results/table1.md -->", "<!-- end results/table1.md -->"
+
+
+def test_the_readme_shows_results_table1_as_the_committed_runs_regenerate_it(tmp_path):
+    readme = (ROOT / "README.md").read_text()
+    assert BEGIN in readme and END in readme
+    shown = readme.split(BEGIN, 1)[1].split(END, 1)[0].strip()
+    committed = (ROOT / "results" / "table1.md").read_text().strip()
+    assert shown == committed
+    runs = reporting.collect_runs(str(ROOT / "results" / "sweep"))
+    reporting.write_table1(*reporting.table1(runs), str(tmp_path), runs)
+    assert (tmp_path / "table1.md").read_text().strip() == committed
