@@ -15,6 +15,7 @@ import shutil
 import time
 from collections.abc import Callable
 
+from tdrl_suite import atomic
 from tdrl_suite.agents import npg
 from tdrl_suite.experiments import agent_setup, checkpointing, environments, evaluation, metrics
 from tdrl_suite.experiments import config as config_lib
@@ -142,30 +143,49 @@ def evaluate_workdir(workdir: str, episodes: int, seed: int = 0, video_episodes:
 
     Writes ``EVAL_FILE``, ``EPISODES_FILE`` and, with ``video_episodes``, ``EVAL_VIDEO_FILE``.
     """
+    check_evaluation_request(episodes, seed, video_episodes)
+    if not os.path.exists(os.path.join(workdir, config_lib.CONFIG_FILE)):
+        raise config_lib.UsageError(f"{workdir!r} holds no run (no {config_lib.CONFIG_FILE})")
+    run_config, setup, factory, learner = latest_learner(workdir)
+    (policy,) = learner.get_variables(["policy"])
+    return evaluate_policy(run_config, setup, factory, policy, learner.version, workdir,
+                           episodes, seed, video_episodes)
+
+
+def check_evaluation_request(episodes: int, seed: int, video_episodes: int):
+    """UsageError unless the episode count, held-out seed set and filmed episodes are valid."""
     if episodes < 1:
         raise config_lib.UsageError(f"--episodes must be at least 1, got {episodes}")
     if not 0 <= seed < TRAINING_EVALUATION_STREAM:
         raise config_lib.UsageError(f"--seed must lie in [0, 2**32 - 1), got {seed}")
     if video_episodes < 0:
         raise config_lib.UsageError(f"--video_episodes must not be negative, got {video_episodes}")
-    if not os.path.exists(os.path.join(workdir, config_lib.CONFIG_FILE)):
-        raise config_lib.UsageError(f"{workdir!r} holds no run (no {config_lib.CONFIG_FILE})")
-    run_config, setup, factory, learner = latest_learner(workdir)
+
+
+def evaluate_policy(run_config: config_lib.ExperimentConfig, setup: agent_setup.AgentSetup,
+                    factory, policy, iteration: int, output_dir: str, episodes: int,
+                    seed: int = 0, video_episodes: int = 0) -> dict:
+    """The deterministic ``policy`` on ``episodes`` held-out episodes of ``run_config``'s run.
+
+    The episodes are the ones ``evaluate_workdir`` draws for that run (none of its training
+    episodes); writes ``EVAL_FILE``, ``EPISODES_FILE`` and, with ``video_episodes``,
+    ``EVAL_VIDEO_FILE`` into ``output_dir`` and returns the summary.
+    """
     exclude = evaluation.training_seeds(run_config.seed, run_config.num_iterations,
                                         run_config.num_episodes)
     seeds = evaluation.evaluation_seeds(run_config.seed, episodes, exclude, stream=seed)
-    (policy,) = learner.get_variables(["policy"])
     evaluator = evaluation.PolicyEvaluator(factory, setup.conditioner_factory)
     results, clip = evaluator(policy, seeds, video_episodes=min(video_episodes, episodes))
-    with open(os.path.join(workdir, EPISODES_FILE), "w", newline="") as f:
-        fields = [field.name for field in dataclasses.fields(evaluation.EpisodeResult)]
+    os.makedirs(output_dir, exist_ok=True)
+    fields = [field.name for field in dataclasses.fields(evaluation.EpisodeResult)]
+    with atomic.atomic_open(os.path.join(output_dir, EPISODES_FILE), "w", newline="") as f:
         writer = csv.DictWriter(f, fields)
         writer.writeheader()
         writer.writerows(dataclasses.asdict(result) for result in results)
     if clip is not None:
-        clip.write(os.path.join(workdir, EVAL_VIDEO_FILE))
-    summary = dict(evaluation.summarize(results), iteration=learner.version, seed=seed)
-    config_lib.write_json_atomically(os.path.join(workdir, EVAL_FILE), summary)
+        clip.write(os.path.join(output_dir, EVAL_VIDEO_FILE))
+    summary = dict(evaluation.summarize(results), iteration=iteration, seed=seed)
+    config_lib.write_json_atomically(os.path.join(output_dir, EVAL_FILE), summary)
     return summary
 
 class _TrainingLoop:
