@@ -14,9 +14,10 @@ import subprocess
 
 import flax.serialization
 import jax
+import numpy as np
 
 from tdrl_suite import atomic
-from tdrl_suite.experiments import agent_setup, environments, run_experiment
+from tdrl_suite.experiments import agent_setup, environments, evaluation, run_experiment
 from tdrl_suite.experiments import config as config_lib
 
 POLICIES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -107,6 +108,26 @@ def load_policy(task: str, policies_dir: str = POLICIES_DIR):
     with open(os.path.join(directory, PROVENANCE_FILE)) as f:
         iteration = json.load(f)["iteration"]
     return run_config, setup, factory, policy, iteration
+
+
+def film_success(task: str, frames: int, max_episodes: int = 10, seed: int = 0,
+                 policies_dir: str = POLICIES_DIR) -> tuple[int, list]:
+    """(episode seed, ``frames`` evenly spaced frames, first and last included) of the first
+    of ``task``'s held-out episodes that its shipped policy relocates; UsageError if none of
+    the first ``max_episodes`` succeeds."""
+    if frames < 2:
+        raise config_lib.UsageError(f"--frames must be at least 2, got {frames}")
+    run_config, setup, factory, policy, _ = load_policy(task, policies_dir)
+    exclude = evaluation.training_seeds(run_config.seed, run_config.num_iterations,
+                                        run_config.num_episodes)
+    evaluator = evaluation.PolicyEvaluator(factory, setup.conditioner_factory)
+    for episode_seed in evaluation.evaluation_seeds(run_config.seed, max_episodes, exclude, stream=seed):
+        (result,), clip = evaluator(policy, [episode_seed], video_episodes=1)
+        if result.success:
+            picks = np.linspace(0, len(clip.frames) - 1, frames).round().astype(int)
+            return episode_seed, [clip.frames[i] for i in picks]
+    raise config_lib.UsageError(
+        f"the shipped {task} policy relocated none of its first {max_episodes} held-out episodes")
 
 
 def evaluate_shipped(task: str, output_dir: str, episodes: int, seed: int = 0,

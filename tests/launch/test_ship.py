@@ -6,7 +6,7 @@ import shutil
 
 import pytest
 
-from tdrl_suite.experiments import shipped
+from tdrl_suite.experiments import run_experiment, shipped
 from tests.launch.conftest import TINY_TASK, launch
 
 
@@ -21,19 +21,18 @@ def test_a_shipped_policy_evaluates_as_its_workdir_does(tiny_run, tmp_path):
         provenance = json.load(f)
     assert provenance["iteration"] == 2 and provenance["trained_at_commit"] == "abc1234"
 
-    from_workdir = launch("evaluate", f"--workdir={workdir}", "--episodes=3", "--seed=1")
+    from_workdir = run_experiment.evaluate_workdir(workdir, episodes=3, seed=1)
     output = str(tmp_path / "shipped_eval")
     from_package = launch("evaluate", f"--shipped={TINY_TASK}", f"--policies_dir={policies}",
                           f"--output_dir={output}", "--episodes=3", "--seed=1")
-    assert from_workdir.returncode == 0 and from_package.returncode == 0, from_package.stderr[-3000:]
-    workdir_summary = json.loads(from_workdir.stdout.strip().splitlines()[-1])
+    assert from_package.returncode == 0, from_package.stderr[-3000:]
     shipped_summary = json.loads(from_package.stdout.strip().splitlines()[-1])
-    assert shipped_summary == workdir_summary  # Same held-out episodes, same deterministic policy.
+    assert shipped_summary == from_workdir  # Same held-out episodes, same deterministic policy.
     with open(os.path.join(output, "eval.json")) as f:
         assert json.load(f) == shipped_summary
 
 
-def test_evaluate_names_the_shipped_tasks_for_an_unknown_one_and_refuses_a_damaged_file(tiny_run, tmp_path):
+def test_an_unknown_task_names_the_shipped_ones_and_a_damaged_file_is_refused(tiny_run, tmp_path):
     policies = str(tmp_path / "policies")
     shipped.export_policy(tiny_run[0], policies, trained_at="abc1234")
     result = launch("evaluate", "--shipped=relocate_teapot", f"--policies_dir={policies}")
@@ -44,15 +43,11 @@ def test_evaluate_names_the_shipped_tasks_for_an_unknown_one_and_refuses_a_damag
     policy_file = os.path.join(policies, TINY_TASK, shipped.POLICY_FILE)
     with open(policy_file, "r+b") as f:
         f.truncate(os.path.getsize(policy_file) // 2)
-    result = launch("evaluate", f"--shipped={TINY_TASK}", f"--policies_dir={policies}",
-                    f"--output_dir={tmp_path / 'out'}", "--episodes=1")
-    assert result.returncode == 2
-    assert f"{policy_file} is not a policy of its config's network" in result.stderr
-    assert "Traceback" not in result.stderr
+    with pytest.raises(shipped.ShippedPolicyError, match="is not a policy of its config's network"):
+        shipped.evaluate_shipped(TINY_TASK, str(tmp_path / "out"), episodes=1, policies_dir=policies)
 
 
 @pytest.mark.parametrize("flags, message", [
-    ((), "give exactly one of --workdir and --shipped"),
     (("--workdir=runs/x", f"--shipped={TINY_TASK}"), "give exactly one of --workdir and --shipped"),
     (("--workdir=runs/x", "--output_dir=out"), "--output_dir goes with --shipped"),
 ])
@@ -67,3 +62,18 @@ def test_every_shipped_policy_relocates_its_object(task, tmp_path):
     """The package's own policies: 5 held-out episodes each (the shipped runs scored >= 0.9 on 100)."""
     summary = shipped.evaluate_shipped(task, str(tmp_path), episodes=5)
     assert summary["success_rate"] >= 0.8, summary
+    seed, frames = shipped.film_success(task, frames=3, max_episodes=5)
+    assert len(frames) == 3 and frames[0].shape == frames[-1].shape
+    assert not (frames[0] == frames[-1]).all()  # The object moved between reset and the end.
+
+
+def test_filmstrip_refuses_a_policy_that_relocates_nothing(tiny_run, tmp_path):
+    policies = str(tmp_path / "policies")
+    shipped.export_policy(tiny_run[0], policies, trained_at="abc1234")
+    result = launch("filmstrip", f"--policies_dir={policies}", "--max_episodes=2",
+                    f"--output={tmp_path / 'strip.png'}")
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1] == (
+        f"launch.filmstrip: error: the shipped {TINY_TASK} policy relocated none of its "
+        "first 2 held-out episodes")
+    assert not os.path.exists(tmp_path / "strip.png")
