@@ -3,10 +3,11 @@
     python -m bench.learning [--tasks=cartpole-swingup,walker-walk,cheetah-run] [--seeds=0,1,2]
         [--env_steps=300000] [--jobs=2] [--out=runs/bench_learning]
 
-For each task and seed, trains NPG with ``launch.run --agent=npg`` (64-64 policy and value
-nets) and TRPO with ``bench/trpo_reference.py`` (64-64 too) in the interpreter
+For each task and seed, trains NPG with ``launch.run --agent=npg`` and its dm_control
+defaults (``npg.DMC_NPG``, 64-64 policy and value nets, the suite's own 1000-step episodes)
+and TRPO with ``bench/trpo_reference.py`` (64-64 too) in the interpreter
 ``--reference_python`` (its install command is in ``bench/README.md``), at the same budget
-of environment steps and the suite's own 1000-step episodes. Both evaluate their
+of environment steps. Both evaluate their
 deterministic policy about every ``--eval_every`` steps and at the end. Prints each seed's
 final deterministic return for both learners and the ratio of the means (NPG / TRPO),
 draws ``<out>/learning_curves.png`` (mean and one standard deviation over seeds against
@@ -25,11 +26,11 @@ import numpy as np
 from absl import app, flags
 from matplotlib.figure import Figure
 
-from tdrl_suite.experiments import metrics
+from tdrl_suite.experiments import config, metrics
 
 REPOSITORY = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LEARNERS = {"npg": ("NPG (tdrl_suite)", "tab:blue"), "trpo": ("TRPO (sb3-contrib)", "tab:orange")}
-HORIZON = 1000  # The suite's time limit for these tasks; launch.run's quick preset would cut at 200.
+HORIZON = config.DMC_QUICK_VALUES["horizon"]  # The suite's time limit, as TRPO's episodes run.
 
 _TASKS = flags.DEFINE_list(
     "tasks", ["cartpole-swingup", "walker-walk", "cheetah-run"],
@@ -40,7 +41,8 @@ _EVAL_EVERY = flags.DEFINE_integer(
     "eval_every", 30_000, "Evaluate about every this many environment steps (and at the end).")
 _EVAL_EPISODES = flags.DEFINE_integer("eval_episodes", 10, "Episodes per evaluation.")
 _NUM_EPISODES = flags.DEFINE_integer(
-    "num_episodes", 10, "NPG's episodes per iteration: 10 k steps per update, 30 updates in 300 k.")
+    "num_episodes", None, "NPG's episodes per iteration (default: launch.run's for dm_control tasks, "
+    f"{config.DMC_QUICK_VALUES['num_episodes']}).")
 _NPG_FLAGS = flags.DEFINE_multi_string(
     "npg_flag", [], "An extra launch.run flag for NPG, e.g. --npg_flag=--config.normalized_step_size=0.1.")
 _TRPO_KWARGS = flags.DEFINE_string(
@@ -53,10 +55,11 @@ _JOBS = flags.DEFINE_integer("jobs", 2, "Trainings run at a time.")
 
 
 def npg_command(task: str, seed: int, workdir: str) -> list[str]:
-    batch_steps = _NUM_EPISODES.value * HORIZON
+    num_episodes = _NUM_EPISODES.value or config.DMC_QUICK_VALUES["num_episodes"]
+    batch_steps = num_episodes * HORIZON
     return [sys.executable, "-m", "launch.run", f"--task=dmc:{task}", "--agent=npg",
             f"--env_steps={_ENV_STEPS.value}", f"--horizon={HORIZON}",
-            f"--num_episodes={_NUM_EPISODES.value}", f"--seed={seed}", f"--workdir={workdir}",
+            f"--num_episodes={num_episodes}", f"--seed={seed}", f"--workdir={workdir}",
             "--video_every=0", f"--eval_every={max(1, _EVAL_EVERY.value // batch_steps)}",
             f"--eval_episodes={_EVAL_EPISODES.value}", *_NPG_FLAGS.value]
 

@@ -4,11 +4,13 @@
     python -m launch.run --task=dmc:cartpole-balance --num_iterations=50
     python -m launch.run --task=relocate_bottle --agent=npg --preset=paper --backend=ray --num_actors=16
     python -m launch.run --task=relocate_apple --agent=tdrl_dapg --config.normalized_step_size=0.02
-    python -m launch.run --task=dmc:cartpole-swingup --env_steps=300000 --horizon=1000
+    python -m launch.run --task=dmc:walker-walk                 # NPG, 300 k steps of 1000-step episodes
 
 Re-running the same command resumes from the newest checkpoint in the workdir.
-Flags left unset take the preset's value (``tdrl_suite.experiments.config.PRESET_VALUES``);
-the learner starts from the agent's recipe (``tdrl_suite.agents.npg.RECIPES``) and every one
+Flags left unset take the preset's value (``tdrl_suite.experiments.config.preset_values``:
+``PRESET_VALUES``, and ``DMC_QUICK_VALUES`` for the quick preset on dm_control tasks); the
+learner starts from the agent's recipe (``tdrl_suite.agents.npg.recipe``: ``RECIPES``, and
+``DMC_RECIPES`` on dm_control tasks) and every one
 of its ``NPGConfig`` fields can be set as ``--config.<field>=<value>`` (or in a ``--flagfile``).
 The flags become an ``ExperimentConfig`` (``config.make_config``) that
 ``tdrl_suite.experiments.run_experiment.run`` trains.
@@ -36,7 +38,8 @@ _AGENT = flags.DEFINE_string(
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
 _PRESET = flags.DEFINE_string(
     "preset", "quick",
-    "quick: 2 M environment steps in iterations of 96 x 200; paper: 5000 x 200 x 1000.")
+    "quick: 2 M environment steps in iterations of 96 x 200 (dm_control: 300 k in 2 x 1000); "
+    "paper: 5000 x 200 x 1000.")
 _REWARD = flags.DEFINE_string(
     "reward", None, "Relocate reward override (dense, sparse, pose); default: the agent's "
     f"({', '.join(f'{a}: {r}' for a, r in config_lib.AGENT_REWARDS.items())}).")
@@ -64,9 +67,10 @@ _PRESET_FLAG_HELP = {
     "video_every": "Write an MP4 every this many iterations (0: never).",
     "checkpoint_every": "Checkpoint every this many iterations.",
 }
+_PRESETS_FOR_HELP = {**config_lib.PRESET_VALUES, "quick on dm_control": config_lib.DMC_QUICK_VALUES}
 _PRESET_FLAGS = {
     name: flags.DEFINE_integer(name, None, text + " Default: " + ", ".join(
-        f"{preset} {values[name]}" for preset, values in config_lib.PRESET_VALUES.items()
+        f"{preset} {values[name]}" for preset, values in _PRESETS_FOR_HELP.items()
         if values[name] is not None))
     for name, text in _PRESET_FLAG_HELP.items()
 }

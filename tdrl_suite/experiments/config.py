@@ -12,7 +12,7 @@ import json
 import os
 
 from tdrl_suite import atomic
-from tdrl_suite.agents.npg.config import RECIPES, NPGConfig
+from tdrl_suite.agents.npg.config import NPGConfig, recipe
 
 AGENTS = ("tdrl", "npg", "tdrl_dapg")
 BACKENDS = ("local", "multiprocess", "ray")
@@ -46,6 +46,18 @@ PRESET_VALUES = {
     "paper": dict(env_steps=None, num_iterations=5000, num_episodes=200, horizon=1000,
                   eval_every=50, eval_episodes=20, video_every=500, checkpoint_every=25),
 }
+# The quick preset on dm_control suite tasks: the suite's own 1000-step episodes, in
+# ``npg.DMC_NPG``'s two-episode batches, for 300 k steps (~150 updates), the deterministic
+# policy evaluated every 30 k steps (bench/README.md, 'Learning').
+DMC_QUICK_VALUES = dict(env_steps=300_000, num_iterations=None, num_episodes=2, horizon=1000,
+                        eval_every=15, eval_episodes=10, video_every=0, checkpoint_every=15)
+
+
+def preset_values(preset: str, dmc: bool = False) -> dict:
+    """The values ``preset`` gives the budget flags left unset (for a dm_control task if ``dmc``)."""
+    if preset not in PRESETS:
+        raise UsageError(f"unknown preset {preset!r}; valid presets: {', '.join(PRESETS)}")
+    return dict(DMC_QUICK_VALUES if dmc and preset == "quick" else PRESET_VALUES[preset])
 
 
 class UsageError(ValueError):
@@ -77,7 +89,7 @@ class ExperimentConfig:
       video_every: write an evaluation video every this many iterations (0: never).
       checkpoint_every: checkpoint every this many iterations (and always at the end).
       preset: the preset that filled unset flags.
-      npg: the learner's complete config (None: the agent's recipe, ``npg.RECIPES``);
+      npg: the learner's complete config (None: the agent's recipe, ``npg.recipe``);
         its num_trajectories and max_episode_steps are num_episodes and horizon.
     """
 
@@ -117,7 +129,7 @@ class ExperimentConfig:
         for name in ("seed", "eval_every", "eval_episodes", "video_every"):
             if getattr(self, name) < 0:
                 raise UsageError(f"--{name} must not be negative, got {getattr(self, name)}")
-        npg = self.npg or RECIPES[self.agent]
+        npg = self.npg or recipe(self.agent, self.is_dmc)
         budget = dict(num_trajectories=self.num_episodes, max_episode_steps=self.horizon)
         if self.npg is not None:
             for name, value in budget.items():
@@ -183,19 +195,17 @@ def make_config(task: str, agent: str | None, seed: int, preset: str, reward: st
         max_episode_steps are one setting with num_episodes and horizon.
       **run_settings: pose_prior, num_actors, backend, ray_address.
     """
-    if preset not in PRESETS:
-        raise UsageError(f"unknown preset {preset!r}; valid presets: {', '.join(PRESETS)}")
-    unknown = sorted(set(budget) - set(PRESET_VALUES[preset]))
+    is_dmc = task.startswith(DMC_PREFIX)
+    values = preset_values(preset, is_dmc)
+    unknown = sorted(set(budget) - set(values))
     if unknown:
-        raise UsageError(f"unknown budget settings {unknown}; valid: {', '.join(PRESET_VALUES[preset])}")
+        raise UsageError(f"unknown budget settings {unknown}; valid: {', '.join(values)}")
     if budget.get("env_steps") is not None and budget.get("num_iterations") is not None:
         raise UsageError("--env_steps and --num_iterations both set the budget; give one")
     given = {name: value for name, value in budget.items() if value is not None}
-    values = dict(PRESET_VALUES[preset])
     if given.keys() & {"env_steps", "num_iterations"}:  # The given spelling replaces the preset's.
         values.update(env_steps=None, num_iterations=None)
     values.update(given)
-    is_dmc = task.startswith(DMC_PREFIX)
     agent = agent or ("npg" if is_dmc else "tdrl_dapg")
     if agent not in AGENTS:
         raise UsageError(f"unknown agent {agent!r}; valid agents: {', '.join(AGENTS)}")
@@ -218,7 +228,7 @@ def make_config(task: str, agent: str | None, seed: int, preset: str, reward: st
             values[flag] = overrides[field]
     env_steps = values.pop("env_steps")
     if env_steps is not None:
-        demonstrations = overrides.get("num_demonstrations", RECIPES[agent].num_demonstrations)
+        demonstrations = overrides.get("num_demonstrations", recipe(agent, is_dmc).num_demonstrations)
         for name in ("num_episodes", "horizon"):  # Before they divide the budget.
             if values[name] < 1:
                 raise UsageError(f"--{name} must be at least 1, got {values[name]}")

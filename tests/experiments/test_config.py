@@ -22,6 +22,19 @@ def test_unset_settings_take_the_presets_and_the_agents_defaults():
     assert (dmc.agent, dmc.reward, dmc.horizon) == ("npg", None, 1000)
 
 
+def test_dm_control_tasks_default_to_the_suite_time_limit_and_their_own_npg_recipe():
+    quick = config_lib.make_config("dmc:walker-walk", None, 0, "quick", None, UNSET, {})
+    assert (quick.agent, quick.horizon, quick.num_episodes) == ("npg", 1000, 2)
+    assert quick.num_iterations == 300_000 // 2000
+    assert quick.npg == dataclasses.replace(npg.DMC_NPG, num_trajectories=2, max_episode_steps=1000)
+    assert quick.npg != dataclasses.replace(npg.PAPER_NPG, num_trajectories=2, max_episode_steps=1000)
+    # Relocate keeps the paper's NPG and the Relocate budget; the paper preset keeps its batches.
+    relocate = config_lib.make_config("relocate_apple", "npg", 0, "quick", None, UNSET, {})
+    assert relocate.npg == dataclasses.replace(npg.PAPER_NPG, num_trajectories=96, max_episode_steps=200)
+    paper = config_lib.make_config("dmc:walker-walk", None, 0, "paper", None, UNSET, {})
+    assert (paper.num_episodes, paper.num_iterations) == (200, 5000)
+
+
 def test_learner_settings_set_the_budget_and_lists_become_tuples():
     config = config_lib.make_config("relocate_apple", "npg", 0, "quick", None, UNSET,
                                     {"num_trajectories": 6, "policy_hidden_sizes": ["8", "8"]})

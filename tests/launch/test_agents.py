@@ -84,7 +84,7 @@ def test_config_flags_reach_every_field_are_recorded_and_misspellings_are_refuse
     assert agent_config["normalized_step_size"] == 0.02 and agent_config["policy_hidden_sizes"] == [16, 8]
     assert run_config.npg.policy_hidden_sizes == (16, 8) and run_config.npg.num_trajectories == 2
     assert run_config.npg == dataclasses.replace(
-        npg.PAPER_NPG, num_trajectories=2, max_episode_steps=20, normalized_step_size=0.02,
+        npg.DMC_NPG, num_trajectories=2, max_episode_steps=20, normalized_step_size=0.02,
         policy_hidden_sizes=(16, 8), demo_weight_decay=0.5, scale_value_targets=False)
     # A flagfile reaches the same fields; a setting that differs from the saved run is refused.
     flagfile = tmp_path / "flags.txt"

@@ -129,3 +129,18 @@ DART_DAPG = NPGConfig(num_demonstrations=1000, demonstration_noise=0.02, bc_epoc
                       policy_hidden_sizes=(256, 256), init_log_std=-4.0, min_log_std=-5.0,
                       normalized_step_size=0.1, demo_weight_initial=0.01)
 RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
+# NPG on dm_control suite tasks at budgets of some 1e5 environment steps: TRPO-sized
+# batches (two 1000-step episodes, so ~150 updates in 300 k steps where mjrl's 200-episode
+# batches would make one), gamma 0.99 and lambda 0.95 for the suite's dense rewards, ten
+# passes of the value fit over each small batch, and TRPO's Fisher damping of 0.1: from
+# 2,000 samples the Fisher's small eigenvalues are noise, and mjrl's 1e-4 lets them steer
+# the step. The damped step needs delta 0.03 for a KL of ~0.01 per update, as TRPO's.
+# bench/README.md ('Learning') has the runs against sb3-contrib's TRPO behind each value.
+DMC_NPG = NPGConfig(normalized_step_size=0.03, fvp_damping=0.1, discount=0.99, gae_lambda=0.95,
+                    value_epochs=10, value_batch_size=128)
+DMC_RECIPES = {"npg": DMC_NPG}
+
+
+def recipe(agent: str, dmc: bool = False) -> NPGConfig:
+    """The learner config ``agent`` starts from: ``DMC_RECIPES`` on dm_control suite tasks."""
+    return DMC_RECIPES[agent] if dmc and agent in DMC_RECIPES else RECIPES[agent]
