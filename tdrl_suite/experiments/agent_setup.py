@@ -34,10 +34,6 @@ class AgentSetup:
 
 def make_agent(config: ExperimentConfig) -> AgentSetup:
     """The agent of ``config``."""
-    if config.agent != "npg" and config.is_dmc:
-        raise UsageError(
-            f"agent {config.agent!r} perceives a Relocate object; {config.task!r} has none "
-            "(use --agent=npg for dm_control tasks)")
     if config.agent == "npg" and config.reward == "pose":
         raise UsageError(
             "--reward=pose needs a per-episode target pose, which agent 'npg' does not set; "

@@ -64,6 +64,15 @@ class UsageError(ValueError):
     """A bad flag value or workdir; ``launch`` commands report it in one line and exit 2."""
 
 
+def check_agent_for_task(agent: str, task: str):
+    """UsageError unless ``agent`` can train on ``task``: only NPG has no Relocate object to perceive."""
+    if agent not in AGENTS:
+        raise UsageError(f"unknown agent {agent!r}; valid agents: {', '.join(AGENTS)}")
+    if agent != "npg" and task.startswith(DMC_PREFIX):
+        raise UsageError(f"agent {agent!r} perceives a Relocate object; {task!r} has none "
+                         "(use --agent=npg for dm_control tasks)")
+
+
 RESULT_FIELDS = ("task", "agent", "seed", "num_episodes", "horizon", "reward", "pose_prior")
 CONFIG_FILE = "config.json"
 
@@ -112,8 +121,7 @@ class ExperimentConfig:
     npg: NPGConfig | None = None
 
     def __post_init__(self):
-        if self.agent not in AGENTS:
-            raise UsageError(f"unknown agent {self.agent!r}; valid agents: {', '.join(AGENTS)}")
+        check_agent_for_task(self.agent, self.task)
         if self.backend not in BACKENDS:
             raise UsageError(f"unknown backend {self.backend!r}; valid backends: {', '.join(BACKENDS)}")
         if self.preset not in PRESETS:
@@ -207,8 +215,7 @@ def make_config(task: str, agent: str | None, seed: int, preset: str, reward: st
         values.update(env_steps=None, num_iterations=None)
     values.update(given)
     agent = agent or ("npg" if is_dmc else "tdrl_dapg")
-    if agent not in AGENTS:
-        raise UsageError(f"unknown agent {agent!r}; valid agents: {', '.join(AGENTS)}")
+    check_agent_for_task(agent, task)  # Before the budget: a Relocate agent's demonstrations.
     if reward is None and not is_dmc:
         reward = AGENT_REWARDS.get(agent)
     overrides = {}

@@ -188,6 +188,7 @@ def evaluate_policy(run_config: config_lib.ExperimentConfig, setup: agent_setup.
     config_lib.write_json_atomically(os.path.join(output_dir, EVAL_FILE), summary)
     return summary
 
+
 class _TrainingLoop:
     """What happens after each learner update: metrics, evaluation, video, checkpoint."""
 
