@@ -101,6 +101,7 @@ def _rows(workdir):
     return metrics.read_metrics(os.path.join(workdir, metrics.METRICS_FILE))
 
 
+@pytest.mark.slow  # About 33 s (four launches); the corrupt-checkpoint test resumes in the default suite.
 def test_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_run(tmp_path):
     killed = str(tmp_path / "killed")
     process = subprocess.Popen(

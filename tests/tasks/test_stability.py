@@ -5,6 +5,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
@@ -16,6 +18,7 @@ def _battery(*args: str) -> tuple[dict, str]:
     return json.loads(result.stdout.strip().splitlines()[-1]), result.stdout
 
 
+@pytest.mark.slow  # About 35 s; the Euler test below keeps the battery itself in the default suite.
 def test_bang_bang_actions_never_diverge():
     # Under Euler, 50 bang-bang episodes diverged 1-7 times on four of the six tasks.
     summary, report = _battery("--episodes=50")
