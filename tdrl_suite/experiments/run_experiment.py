@@ -71,16 +71,22 @@ def build_learner(run_config: config_lib.ExperimentConfig, setup: agent_setup.Ag
                                 behaviour_clone=behaviour_clone)
 
 
+def acting_learner(run_config: config_lib.ExperimentConfig):
+    """(agent setup, environment factory, freshly initialised learner) of a run, built
+    without demonstrations or cloning: restore parameters into it to act."""
+    setup = agent_setup.make_agent(run_config)
+    factory = environments.make_environment_factory(
+        run_config.task, run_config.reward, run_config.horizon)
+    return setup, factory, build_learner(run_config, setup, factory, behaviour_clone=False)
+
+
 def latest_learner(workdir: str):
     """(run config, agent setup, environment factory, learner at its newest checkpoint).
 
     The learner is built without demonstrations: acting needs only its parameters.
     """
     run_config, _ = config_lib.load_config(workdir)
-    setup = agent_setup.make_agent(run_config)
-    factory = environments.make_environment_factory(
-        run_config.task, run_config.reward, run_config.horizon)
-    learner = build_learner(run_config, setup, factory)
+    setup, factory, learner = acting_learner(run_config)
     state = checkpointing.CheckpointManager(os.path.join(workdir, CHECKPOINT_DIR)).restore_latest(learner)
     if state is None:
         raise FileNotFoundError(f"{workdir!r} has no checkpoint yet")
@@ -162,6 +168,13 @@ def check_evaluation_request(episodes: int, seed: int, video_episodes: int):
         raise config_lib.UsageError(f"--video_episodes must not be negative, got {video_episodes}")
 
 
+def held_out_seeds(run_config: config_lib.ExperimentConfig, episodes: int, stream: int = 0) -> list[int]:
+    """Episode seeds of held-out set ``stream`` for ``run_config``'s run: none of its training episodes."""
+    exclude = evaluation.training_seeds(run_config.seed, run_config.num_iterations,
+                                        run_config.num_episodes)
+    return evaluation.evaluation_seeds(run_config.seed, episodes, exclude, stream=stream)
+
+
 def evaluate_policy(run_config: config_lib.ExperimentConfig, setup: agent_setup.AgentSetup,
                     factory, policy, iteration: int, output_dir: str, episodes: int,
                     seed: int = 0, video_episodes: int = 0) -> dict:
@@ -171,9 +184,7 @@ def evaluate_policy(run_config: config_lib.ExperimentConfig, setup: agent_setup.
     episodes); writes ``EVAL_FILE``, ``EPISODES_FILE`` and, with ``video_episodes``,
     ``EVAL_VIDEO_FILE`` into ``output_dir`` and returns the summary.
     """
-    exclude = evaluation.training_seeds(run_config.seed, run_config.num_iterations,
-                                        run_config.num_episodes)
-    seeds = evaluation.evaluation_seeds(run_config.seed, episodes, exclude, stream=seed)
+    seeds = held_out_seeds(run_config, episodes, seed)
     evaluator = evaluation.PolicyEvaluator(factory, setup.conditioner_factory)
     results, clip = evaluator(policy, seeds, video_episodes=min(video_episodes, episodes))
     os.makedirs(output_dir, exist_ok=True)

@@ -17,7 +17,7 @@ import jax
 import numpy as np
 
 from tdrl_suite import atomic
-from tdrl_suite.experiments import agent_setup, environments, evaluation, run_experiment
+from tdrl_suite.experiments import evaluation, run_experiment
 from tdrl_suite.experiments import config as config_lib
 
 POLICIES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -92,10 +92,7 @@ def load_policy(task: str, policies_dir: str = POLICIES_DIR):
             f"no shipped policy for {task!r}; shipped: {', '.join(available) or 'none'}")
     directory = os.path.join(policies_dir, task)
     run_config, _ = config_lib.load_config(directory)
-    setup = agent_setup.make_agent(run_config)
-    factory = environments.make_environment_factory(
-        run_config.task, run_config.reward, run_config.horizon)
-    learner = run_experiment.build_learner(run_config, setup, factory, behaviour_clone=False)
+    setup, factory, learner = run_experiment.acting_learner(run_config)
     (template,) = learner.get_variables(["policy"])
     path = os.path.join(directory, POLICY_FILE)
     with open(path, "rb") as f:
@@ -118,10 +115,8 @@ def film_success(task: str, frames: int, max_episodes: int = 10, seed: int = 0,
     if frames < 2:
         raise config_lib.UsageError(f"--frames must be at least 2, got {frames}")
     run_config, setup, factory, policy, _ = load_policy(task, policies_dir)
-    exclude = evaluation.training_seeds(run_config.seed, run_config.num_iterations,
-                                        run_config.num_episodes)
     evaluator = evaluation.PolicyEvaluator(factory, setup.conditioner_factory)
-    for episode_seed in evaluation.evaluation_seeds(run_config.seed, max_episodes, exclude, stream=seed):
+    for episode_seed in run_experiment.held_out_seeds(run_config, max_episodes, seed):
         (result,), clip = evaluator(policy, [episode_seed], video_episodes=1)
         if result.success:
             picks = np.linspace(0, len(clip.frames) - 1, frames).round().astype(int)
