@@ -1,14 +1,24 @@
-"""Latency of `perception.perceive`, render to affordances, and of each of its stages.
+"""Latency of `perception.perceive`, render to affordances, and of each of its stages; or
+whether the affordances it gives the pose prior lie where the prior was trained.
 
     python -m bench.perception [--repeats 20] [--tasks relocate_banana ...]
+    python -m bench.perception --distribution [--episodes 200]
 
-For each task, `--resets` episode starts; at each, `perceive` runs `--repeats` times
-(median kept), then each stage runs alone the same number of times. Prints medians
+Latency: for each task, `--resets` episode starts; at each, `perceive` runs `--repeats`
+times (median kept), then each stage runs alone the same number of times. Prints medians
 over all starts, in milliseconds, per task and overall: wall time of the whole call
 and of each stage, and the CPU time of the whole call.
+
+`--distribution`: at the start of `--episodes` seeded episodes per task, the affordances
+that the T-DRL conditioner hands the prior (`perceive`, then `tdrl.hand_affordances`),
+against the box between the 1st and 99th percentiles, per dimension, of the affordances
+in that object's training tuples (`pose_dataset`). Prints per task the fraction of
+affordances inside the box, in each dimension and in all six, and, as its last line,
+`{"inside_fraction": {object: fraction inside in all six}}`.
 """
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -17,6 +27,7 @@ from tdrl_suite import perception, tasks
 from tdrl_suite.perception import affordance, camera as camera_lib, pipeline, pointcloud
 
 STAGES = ("total", "total_cpu", "render", "segment", "cloud", "affordances")
+DIMENSIONS = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
 def _median_ms(function, repeats, clock=time.perf_counter):
@@ -57,12 +68,78 @@ def time_stages(physics, repeats):
     return timings
 
 
+# The box is widened by this much per dimension (m, m, m, rad, rad, rad): a dimension the
+# training grasps never vary (roll and pitch of grasps from above) would otherwise admit
+# only its exact value, which a perceived grasp from above meets only up to rounding.
+BOX_MARGIN = np.array([0.002, 0.002, 0.002, 0.02, 0.02, 0.02])
+
+
+def training_box(object_name: str, libraries=None) -> np.ndarray:
+    """(2, 6): the 1st and 99th percentiles of the affordances in the object's training
+    tuples, widened by `BOX_MARGIN`."""
+    from tdrl_suite.models import pose_dataset
+
+    libraries = pose_dataset.load_libraries() if libraries is None else libraries
+    affordances = pose_dataset.make_tuples({object_name: libraries[object_name]}, "train")[0]
+    return np.percentile(affordances.reshape(-1, 6), [1, 99], axis=0) + np.stack([-BOX_MARGIN, BOX_MARGIN])
+
+
+def run_time_affordances(task_name: str, episodes: int, num_affordances: int = 5,
+                         seed: int = 0) -> np.ndarray:
+    """(episodes * num_affordances, 6): what the conditioner gives the prior at episode starts.
+
+    Episodes whose object perception cannot find are left out (the conditioner then uses
+    the mean reference pose, not the prior).
+    """
+    from tdrl_suite.agents.tdrl import hand_affordances
+
+    env = tasks.load(task_name, seed=seed)
+    rows = []
+    for episode in range(episodes):
+        env.reset()
+        try:
+            percept = perception.perceive(env.physics, num_affordances=num_affordances, seed=episode)
+        except perception.PerceptionError:
+            continue
+        picks = np.arange(num_affordances) % len(percept.affordances)
+        rows.append(hand_affordances(percept.affordances)[picks])
+    return np.concatenate(rows) if rows else np.zeros((0, 6), np.float32)
+
+
+def inside_fractions(affordances: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """(7,): the fraction of affordances within the box in each dimension, then in all six."""
+    inside = (affordances >= box[0]) & (affordances <= box[1])
+    return np.r_[inside.mean(axis=0), inside.all(axis=1).mean()]
+
+
+def distribution(task_names, episodes: int) -> dict:
+    from tdrl_suite.models import pose_dataset
+
+    libraries = pose_dataset.load_libraries()
+    print(f"{'task':24s}" + "".join(f"{d:>8s}" for d in DIMENSIONS) + f"{'all six':>9s}"
+          + "   (fraction inside the training tuples' 1-99 % box)")
+    result = {}
+    for name in task_names:
+        object_name = name.removeprefix("relocate_")
+        fractions = inside_fractions(run_time_affordances(name, episodes),
+                                     training_box(object_name, libraries))
+        result[object_name] = float(fractions[-1])
+        print(f"{name:24s}" + "".join(f"{f:8.2f}" for f in fractions[:-1]) + f"{fractions[-1]:9.2f}")
+    return {"inside_fraction": result}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=list(tasks.ALL_TASKS), choices=tasks.ALL_TASKS)
     parser.add_argument("--resets", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--distribution", action="store_true",
+                        help="where run-time affordances lie against the prior's training tuples")
+    parser.add_argument("--episodes", type=int, default=200, help="episodes per task (--distribution)")
     args = parser.parse_args()
+    if args.distribution:
+        print(json.dumps(distribution(args.tasks, args.episodes)))
+        return
     print(f"{'task':24s}" + "".join(f"{stage:>12s}" for stage in STAGES) + "   (median ms)")
     overall = []
     for name in args.tasks:

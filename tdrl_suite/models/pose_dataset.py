@@ -51,18 +51,26 @@ def _ordered_tuples(targets, references, count, rng):
     return rows[np.sort(rng.choice(len(rows), count, replace=False))]
 
 
-def make_tuples(libraries: dict, split: str, seed: int = DEFAULT_SEED):
-    """Tuples of `split` from {object: GraspLibrary}; see the module docstring."""
+def _rows(libraries: dict, split: str, seed: int):
+    """Per object, the (target, 4 references) grasp-index rows of `split`'s tuples."""
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; valid splits: {', '.join(SPLITS)}")
     rng = np.random.default_rng([seed, SPLITS.index(split)])
     per_object = ([TRAIN_TUPLES_PER_OBJECT] * len(libraries) if split == "train"
                   else np.diff(np.linspace(0, TEST_TUPLES, len(libraries) + 1).round()).astype(int))
-    affordances, references, targets = [], [], []
-    for library, count in zip(libraries.values(), per_object):
+    rows = {}
+    for (name, library), count in zip(libraries.items(), per_object):
         train_ids = np.flatnonzero(library.split == "train")
         target_ids = train_ids if split == "train" else np.flatnonzero(library.split == "test")
-        rows = _ordered_tuples(target_ids, train_ids, int(count), rng)
+        rows[name] = _ordered_tuples(target_ids, train_ids, int(count), rng)
+    return rows
+
+
+def make_tuples(libraries: dict, split: str, seed: int = DEFAULT_SEED):
+    """Tuples of `split` from {object: GraspLibrary}; see the module docstring."""
+    affordances, references, targets = [], [], []
+    for name, rows in _rows(libraries, split, seed).items():
+        library = libraries[name]
         affordances.append(library.affordances[rows])
         references.append(library.finger_poses[rows[:, 1:]])
         targets.append(library.finger_poses[rows[:, 0]])
@@ -71,8 +79,17 @@ def make_tuples(libraries: dict, split: str, seed: int = DEFAULT_SEED):
             np.concatenate(targets).astype(np.float32))
 
 
+def target_grasps(libraries: dict, split: str, seed: int = DEFAULT_SEED) -> list[tuple[str, int]]:
+    """(object, library grasp index) of each tuple's target, in `make_tuples`' order."""
+    return [(name, int(row[0])) for name, rows in _rows(libraries, split, seed).items() for row in rows]
+
+
+def load_libraries(path=None) -> dict:
+    """{object: GraspLibrary} of the shipped grasp library (or `path`), `OBJECT_NAMES` order."""
+    return {name: grasps.load_library(name, path) for name in OBJECT_NAMES}
+
+
 def load_tuples(split: str, seed: int = DEFAULT_SEED, path=None):
     """(affordances (n, 5, 6), reference_poses (n, 4, 22), target_poses (n, 22)), float32,
     from the shipped grasp library (or `path`), all six objects in `OBJECT_NAMES` order."""
-    libraries = {name: grasps.load_library(name, path) for name in OBJECT_NAMES}
-    return make_tuples(libraries, split, seed)
+    return make_tuples(load_libraries(path), split, seed)

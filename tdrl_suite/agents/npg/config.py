@@ -22,6 +22,10 @@ class NPGConfig:
       cg_iterations: conjugate-gradient iterations.
       cg_residual_tolerance: CG stops early below this squared residual.
       max_kl_factor: an update whose KL exceeds max_kl_factor * delta is rejected.
+      line_search_steps: 0 takes or rejects the whole step (mjrl's NPG); n > 0 tries up to n
+        step sizes, shrinking by line_search_shrink, and takes the first whose KL is within
+        max_kl_factor * delta and whose sampled surrogate improves (TRPO's line search).
+      line_search_shrink: factor of each line-search shrink, in (0, 1).
       value_learning_rate: Adam learning rate of the value fit.
       value_batch_size: minibatch size of the value fit.
       value_epochs: passes over the batch in the value fit.
@@ -64,6 +68,8 @@ class NPGConfig:
     cg_iterations: int = 10
     cg_residual_tolerance: float = 1e-10
     max_kl_factor: float = 5.0
+    line_search_steps: int = 0
+    line_search_shrink: float = 0.8
     value_learning_rate: float = 1e-3
     value_batch_size: int = 64
     value_epochs: int = 2
@@ -94,7 +100,11 @@ class NPGConfig:
         for name in ("discount", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"NPGConfig.{name} must lie in [0, 1], got {getattr(self, name)}")
-        for name in ("demo_weight_initial", "bc_epochs", "num_demonstrations", "demonstration_noise"):
+        if not 0.0 < self.line_search_shrink < 1.0:
+            raise ValueError(
+                f"NPGConfig.line_search_shrink must lie in (0, 1), got {self.line_search_shrink}"
+            )
+        for name in ("line_search_steps", "demo_weight_initial", "bc_epochs", "num_demonstrations", "demonstration_noise"):
             if getattr(self, name) < 0:
                 raise ValueError(f"NPGConfig.{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.demo_weight_decay <= 1.0:

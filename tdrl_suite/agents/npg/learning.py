@@ -7,6 +7,8 @@ An update (Rajeswaran et al. 2017; Kakade 2001):
      KL computed as J^T M J v (one linearisation, one vjp; no explicit matrix);
   4. theta += sqrt(delta / g'x) x, so that the quadratic model of the KL is delta / 2;
   5. rejection of a non-finite step or one whose measured KL exceeds max_kl_factor * delta;
+     or, with a line search, the step shrunk until it passes and its sampled surrogate
+     improves (TRPO's backtracking, Schulman et al. 2015);
   6. a value fit by Adam on discounted returns, after the policy step.
 
 With demonstrations (DAPG, Rajeswaran et al. 2018) the gradient of step 2 gains
@@ -67,6 +69,8 @@ class UpdateConfig:
     cg_iterations: int
     cg_residual_tolerance: float
     min_log_std: float
+    line_search_steps: int
+    line_search_shrink: float
     value_learning_rate: float
     value_batch_size: int
     value_epochs: int
@@ -121,22 +125,39 @@ def make_update(
         g_dot_x = jnp.vdot(gradient, direction)
         alpha = jnp.sqrt(c.normalized_step_size / jnp.maximum(g_dot_x, 1e-20))
         step = alpha * direction
-        new_params = unravel(flat + step)
-        log_std = new_params["params"]["log_std"]
-        new_params["params"]["log_std"] = jnp.maximum(log_std, c.min_log_std)
 
-        kl = mean_kl(policy, policy_params, new_params, observations, weights)
-        quadratic_kl = 0.5 * jnp.vdot(step, fvp(step) - c.fvp_damping * step)
-        finite = jnp.all(jnp.isfinite(ravel_pytree(new_params)[0])) & jnp.isfinite(kl)
-        accepted = finite & (g_dot_x > 0) & (kl <= max_kl)
+        def candidate(fraction):
+            params = unravel(flat + fraction * step)
+            log_std = jnp.maximum(params["params"]["log_std"], c.min_log_std)
+            return {**params, "params": {**params["params"], "log_std": log_std}}
+
+        def judge(fraction):
+            params = candidate(fraction)
+            kl = mean_kl(policy, policy_params, params, observations, weights)
+            gain = surrogate(ravel_pytree(params)[0]) - surrogate_before
+            finite = jnp.all(jnp.isfinite(ravel_pytree(params)[0])) & jnp.isfinite(kl)
+            ok = finite & (g_dot_x > 0) & (kl <= max_kl)
+            if c.line_search_steps:
+                ok = ok & (gain > 0)
+            return ok, kl, gain
+
+        # Without a line search the whole step is taken or refused (mjrl's NPG); with one,
+        # the step shrinks until its KL and sampled surrogate pass (TRPO's backtracking).
+        fractions = c.line_search_shrink ** jnp.arange(max(c.line_search_steps, 1), dtype=flat.dtype)
+        oks, kls, gains = jax.vmap(judge)(fractions)
+        first = jnp.argmax(oks)
+        accepted = oks[first]
+        fraction = jnp.where(accepted, fractions[first], 0.0)
         new_params = jax.tree.map(
-            lambda new, old: jnp.where(accepted, new, old), new_params, policy_params
+            lambda new, old: jnp.where(accepted, new, old), candidate(fractions[first]), policy_params
         )
+        quadratic_kl = 0.5 * jnp.vdot(step, fvp(step) - c.fvp_damping * step)
         metrics = {
             "policy_accepted": accepted,
-            "kl": kl,
+            "kl": jnp.where(accepted, kls[first], kls[0]),
             "quadratic_kl": quadratic_kl,
-            "surrogate_gain": surrogate(ravel_pytree(new_params)[0]) - surrogate_before,
+            "surrogate_gain": jnp.where(accepted, gains[first], 0.0),
+            "step_fraction": fraction,
             "gradient_norm": jnp.linalg.norm(gradient),
             "step_norm": jnp.linalg.norm(step),
             "g_dot_natural_gradient": g_dot_x,

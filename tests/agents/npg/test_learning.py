@@ -50,6 +50,47 @@ def test_exploding_update_is_rejected_and_params_unchanged(caplog):
     assert learner.version == 1
 
 
+def test_line_search_shrinks_a_step_that_the_kl_limit_rejects_whole():
+    """The full step's KL (~delta / 2) exceeds a limit of 0.2 delta: mjrl's NPG refuses it,
+    the line search takes the largest shrunk step within the limit whose surrogate improves."""
+    batch = random_batch(_learner(), np.random.default_rng(0))
+    whole = _learner(normalized_step_size=0.05, max_kl_factor=0.2).step(batch)
+    assert not whole["policy_accepted"] and whole["step_fraction"] == 0
+    searched = _learner(normalized_step_size=0.05, max_kl_factor=0.2, line_search_steps=10)
+    before = ravel_pytree(searched.get_variables(["policy"])[0])[0]
+    metrics = searched.step(batch)
+    assert metrics["policy_accepted"] and metrics["surrogate_gain"] > 0
+    assert metrics["kl"] <= 0.2 * 0.05
+    fractions = 0.8 ** np.arange(10)
+    assert metrics["step_fraction"] < 1
+    np.testing.assert_allclose(fractions[np.argmin(abs(fractions - metrics["step_fraction"]))],
+                               metrics["step_fraction"], rtol=1e-6)
+    # The largest passing fraction: one shrink more than the KL's quadratic scaling allows.
+    assert metrics["step_fraction"] / 0.8 > np.sqrt(0.2 * 0.05 / whole["kl"]) * 0.8
+    after = ravel_pytree(searched.get_variables(["policy"])[0])[0]
+    assert not np.array_equal(before, after)
+
+
+def test_line_search_shrinks_an_overshooting_step_until_the_surrogate_improves():
+    """A step of delta 100 overshoots: its sampled surrogate falls, yet with no KL limit to
+    speak of mjrl's NPG takes it; the line search shrinks it to one that improves."""
+    batch = random_batch(_learner(), np.random.default_rng(0))
+    whole = _learner(normalized_step_size=100.0, max_kl_factor=1e9).step(batch)
+    assert whole["policy_accepted"] and whole["surrogate_gain"] < 0
+    searched = _learner(normalized_step_size=100.0, max_kl_factor=1e9, line_search_steps=30)
+    metrics = searched.step(batch)
+    assert metrics["policy_accepted"] and metrics["surrogate_gain"] > 0
+    assert metrics["step_fraction"] < 1 and metrics["kl"] < whole["kl"]
+
+
+def test_line_search_refuses_when_no_shrunk_step_passes():
+    learner = _learner(max_kl_factor=1e-6, line_search_steps=3)
+    before = ravel_pytree(learner.get_variables(["policy"])[0])[0]
+    metrics = learner.step(random_batch(learner, np.random.default_rng(0)))
+    assert not metrics["policy_accepted"] and metrics["step_fraction"] == 0
+    np.testing.assert_array_equal(ravel_pytree(learner.get_variables(["policy"])[0])[0], before)
+
+
 def test_non_finite_batch_is_rejected():
     learner = _learner()
     policy, value = learner.get_variables(["policy", "value"])
@@ -94,6 +135,10 @@ def test_config_rejects_bad_values():
         NPGConfig(discount=1.5)
     with pytest.raises(ValueError, match="num_trajectories"):
         NPGConfig(num_trajectories=0)
+    with pytest.raises(ValueError, match="line_search_shrink"):
+        NPGConfig(line_search_shrink=1.0)
+    with pytest.raises(ValueError, match="line_search_steps"):
+        NPGConfig(line_search_steps=-1)
 
 
 def test_update_is_the_natural_gradient_step_of_an_explicit_fisher_in_float64():

@@ -1,0 +1,24 @@
+"""`bench.perception --distribution`: run-time affordances against the prior's training box."""
+
+import numpy as np
+
+from bench import perception as bench_perception
+from tdrl_suite.models import pose_dataset
+
+
+def test_inside_fractions_count_each_dimension_and_all_six():
+    box = np.array([[0.0] * 6, [1.0] * 6])
+    affordances = np.array([[0.5] * 6, [0.5, 2.0, 0.5, 0.5, 0.5, 0.5], [-1.0] * 6])
+    np.testing.assert_allclose(bench_perception.inside_fractions(affordances, box),
+                               [2 / 3, 1 / 3, 2 / 3, 2 / 3, 2 / 3, 2 / 3, 1 / 3])
+
+
+def test_training_box_holds_the_training_grasps_and_run_time_affordances_are_the_conditioner_s():
+    libraries = pose_dataset.load_libraries()
+    box = bench_perception.training_box("apple", libraries)
+    train = libraries["apple"].affordances[libraries["apple"].split == "train"]
+    assert bench_perception.inside_fractions(train, box)[-1] >= 0.75  # 1-99 % of 8 grasps.
+    perceived = bench_perception.run_time_affordances("relocate_apple", episodes=2)
+    assert perceived.shape == (10, 6) and np.isfinite(perceived).all()
+    # The conditioner's convention: a grasp from above has |yaw| <= pi / 2.
+    assert np.all(np.abs(perceived[:, 5]) <= np.pi / 2 + 1e-6)
