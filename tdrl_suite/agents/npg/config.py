@@ -2,6 +2,8 @@
 
 import dataclasses
 
+VALUE_TARGETS = ("monte_carlo", "lambda_return")
+
 
 @dataclasses.dataclass(frozen=True)
 class NPGConfig:
@@ -30,6 +32,9 @@ class NPGConfig:
       value_batch_size: minibatch size of the value fit.
       value_epochs: passes over the batch in the value fit.
       observation_clip: value-function inputs are clipped to +-observation_clip.
+      value_targets: what the value function is fitted to: 'monte_carlo', the discounted
+        rewards-to-go within each episode (mjrl), or 'lambda_return', GAE's advantages plus
+        the values they were computed from (TRPO's and PPO's; bootstrapped, so less noisy).
       scale_value_targets: before each value fit, the value MLP's output layer is
         re-expressed in units of the batch's return RMS, predictions unchanged (False:
         raw returns, as mjrl).
@@ -75,6 +80,7 @@ class NPGConfig:
     value_epochs: int = 2
     observation_clip: float = 10.0
     scale_value_targets: bool = True
+    value_targets: str = "monte_carlo"
     num_demonstrations: int = 0
     demonstration_noise: float = 0.0
     observe_expert_plan: bool = False
@@ -100,6 +106,9 @@ class NPGConfig:
         for name in ("discount", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"NPGConfig.{name} must lie in [0, 1], got {getattr(self, name)}")
+        if self.value_targets not in VALUE_TARGETS:
+            raise ValueError(f"NPGConfig.value_targets must be one of {', '.join(VALUE_TARGETS)}, "
+                             f"got {self.value_targets!r}")
         if not 0.0 < self.line_search_shrink < 1.0:
             raise ValueError(
                 f"NPGConfig.line_search_shrink must lie in (0, 1), got {self.line_search_shrink}"

@@ -9,7 +9,7 @@ An update (Rajeswaran et al. 2017; Kakade 2001):
   5. rejection of a non-finite step or one whose measured KL exceeds max_kl_factor * delta;
      or, with a line search, the step shrunk until it passes and its sampled surrogate
      improves (TRPO's backtracking, Schulman et al. 2015);
-  6. a value fit by Adam on discounted returns, after the policy step.
+  6. a value fit by Adam on discounted returns (or GAE's lambda-returns), after the policy step.
 
 With demonstrations (DAPG, Rajeswaran et al. 2018) the gradient of step 2 gains
 the term w * sum over demo pairs of grad log pi(a|s), normalised like the on-policy
@@ -76,6 +76,7 @@ class UpdateConfig:
     value_epochs: int
     observation_clip: float
     scale_value_targets: bool
+    value_targets: str
 
 
 def rescale_value_output(value_params, targets, weights):
@@ -236,13 +237,13 @@ def make_update(
         key, value_key = jax.random.split(state.key)
         features = networks_lib.value_features(observations, c.horizon, c.observation_clip)
         values = value.apply(state.value_params, features)
-        advantages = generalized_advantages(
+        raw_advantages = generalized_advantages(
             rewards, values, mask, terminated, c.discount, c.gae_lambda
         )
         total = jnp.sum(mask)
-        adv_mean = jnp.sum(mask * advantages) / total
-        adv_std = jnp.sqrt(jnp.sum(mask * (advantages - adv_mean) ** 2) / total)
-        advantages = mask * (advantages - adv_mean) / (adv_std + 1e-6)
+        adv_mean = jnp.sum(mask * raw_advantages) / total
+        adv_std = jnp.sqrt(jnp.sum(mask * (raw_advantages - adv_mean) ** 2) / total)
+        advantages = mask * (raw_advantages - adv_mean) / (adv_std + 1e-6)
 
         num_obs = observations.shape[-1]
         flat_weights = mask.reshape(-1)
@@ -256,7 +257,10 @@ def make_update(
             demo_weight,
             max_kl,
         )
-        targets = discounted_returns(rewards, mask, c.discount)
+        if c.value_targets == "lambda_return":  # TRPO's and PPO's: bootstrapped, lower variance.
+            targets = mask * (raw_advantages + values[:, :-1])
+        else:  # mjrl's: Monte-Carlo rewards-to-go.
+            targets = discounted_returns(rewards, mask, c.discount)
         value_params = state.value_params
         if c.scale_value_targets:
             value_params = rescale_value_output(value_params, targets, mask)

@@ -91,6 +91,22 @@ def test_line_search_refuses_when_no_shrunk_step_passes():
     np.testing.assert_array_equal(ravel_pytree(learner.get_variables(["policy"])[0])[0], before)
 
 
+def test_lambda_return_targets_are_monte_carlo_returns_at_lambda_one_on_terminated_episodes():
+    """GAE with lambda 1 telescopes to the Monte-Carlo return minus the value, so on episodes
+    that terminate both kinds of target fit the same value function; at lambda 0.5 they differ."""
+    rng = np.random.default_rng(0)
+    batch = random_batch(_learner(), rng)
+    batch.terminated[:] = 1.0
+
+    def fitted(targets, gae_lambda):
+        learner = _learner(value_targets=targets, gae_lambda=gae_lambda)
+        learner.step(batch)
+        return ravel_pytree(learner.get_variables(["value"])[0])[0]
+
+    np.testing.assert_allclose(fitted("lambda_return", 1.0), fitted("monte_carlo", 1.0), atol=2e-5)
+    assert np.abs(fitted("lambda_return", 0.5) - fitted("monte_carlo", 0.5)).max() > 1e-3
+
+
 def test_non_finite_batch_is_rejected():
     learner = _learner()
     policy, value = learner.get_variables(["policy", "value"])
@@ -139,6 +155,8 @@ def test_config_rejects_bad_values():
         NPGConfig(line_search_shrink=1.0)
     with pytest.raises(ValueError, match="line_search_steps"):
         NPGConfig(line_search_steps=-1)
+    with pytest.raises(ValueError, match="monte_carlo, lambda_return"):
+        NPGConfig(value_targets="td")
 
 
 def test_update_is_the_natural_gradient_step_of_an_explicit_fisher_in_float64():
