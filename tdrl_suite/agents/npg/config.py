@@ -153,10 +153,13 @@ RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
 # batches would make one), gamma 0.99 and lambda 0.95 for the suite's dense rewards, ten
 # passes of the value fit over each small batch, and TRPO's Fisher damping of 0.1: from
 # 2,000 samples the Fisher's small eigenvalues are noise, and mjrl's 1e-4 lets them steer
-# the step. The damped step needs delta 0.03 for a KL of ~0.01 per update, as TRPO's.
+# the step. The damped step needs delta 0.03 for a KL of ~0.01 per update, as TRPO's. The
+# value function fits TRPO's lambda-returns: from two episodes, Monte-Carlo returns leave
+# the baseline too noisy to follow the policy (cartpole-swingup and cheetah-run learn
+# markedly faster on lambda-returns).
 # bench/README.md ('Learning') has the runs against sb3-contrib's TRPO behind each value.
 DMC_NPG = NPGConfig(normalized_step_size=0.03, fvp_damping=0.1, discount=0.99, gae_lambda=0.95,
-                    value_epochs=10, value_batch_size=128)
+                    value_epochs=10, value_batch_size=128, value_targets="lambda_return")
 DMC_RECIPES = {"npg": DMC_NPG}
 
 
