@@ -1,5 +1,6 @@
 """The T-DRL agents through launch.run: perception, pose prior, pose reward, DAPG demonstrations."""
 
+import pytest
 import dataclasses
 import json
 import os
@@ -16,6 +17,7 @@ ARGS = ["--task=relocate_apple", "--agent=tdrl_dapg", "--config.num_demonstratio
         "--num_episodes=2", "--horizon=20", "--eval_every=1", "--eval_episodes=1", "--video_every=1"]
 
 
+@pytest.mark.slow  # ~35 s: records demonstrations, clones and trains.
 def test_tdrl_dapg_trains_on_the_pose_reward_from_recorded_demonstrations(tmp_path):
     workdir = str(tmp_path / "run")
     result = launch("run", *ARGS, f"--workdir={workdir}")

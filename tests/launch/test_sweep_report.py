@@ -1,5 +1,6 @@
 """launch.sweep skips finished runs and runs the rest; launch.report builds Table 1 and Figure 4."""
 
+import pytest
 import csv
 import os
 import re
@@ -9,6 +10,7 @@ import imageio.v3 as iio
 from tests.launch.conftest import FINAL_EVAL_EPISODES, TINY_OVERRIDES, TINY_TASK, launch
 
 
+@pytest.mark.slow  # ~36 s: two tiny runs trained, killed, resumed and reported.
 def test_sweep_resumes_the_grid_and_report_builds_table1_from_two_runs(sweep_dir, tiny_run):
     workdir, _ = tiny_run
     finished = launch("evaluate", f"--workdir={workdir}", f"--episodes={FINAL_EVAL_EPISODES}")

@@ -35,6 +35,7 @@ def model_and_variables():
     return jax.jit(model.apply), variables
 
 
+@pytest.mark.slow  # ~21 s.
 def test_untrained_residual_model_predicts_the_mean_reference_pose():
     model = PoseTransformer(CONFIG)
     affordances, poses = _inputs(9)

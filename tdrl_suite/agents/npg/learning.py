@@ -38,6 +38,7 @@ from tdrl_suite.agents.npg.natural_gradient import (
     conjugate_gradient,
     discounted_returns,
     generalized_advantages,
+    lambda_returns,
     make_fisher_vector_product,
     mean_kl,
 )
@@ -258,7 +259,7 @@ def make_update(
             max_kl,
         )
         if c.value_targets == "lambda_return":  # TRPO's and PPO's: bootstrapped, lower variance.
-            targets = mask * (raw_advantages + values[:, :-1])
+            targets = lambda_returns(raw_advantages, values, mask)
         else:  # mjrl's: Monte-Carlo rewards-to-go.
             targets = discounted_returns(rewards, mask, c.discount)
         value_params = state.value_params

@@ -41,6 +41,12 @@ def generalized_advantages(rewards, values, mask, terminated, discount, gae_lamb
     return _reverse_discounted_sum(deltas, discount * gae_lambda * next_mask)
 
 
+def lambda_returns(advantages, values, mask):
+    """GAE's lambda-returns, the advantages plus the values they were computed from (TRPO's
+    and PPO's value targets); ``values`` (N, H + 1) as for ``generalized_advantages``."""
+    return mask * (advantages + values[:, :-1])
+
+
 def discounted_returns(rewards, mask, discount):
     """Discounted rewards-to-go within each padded episode (mjrl's value targets)."""
     next_mask = jnp.concatenate([mask[:, 1:], jnp.zeros_like(mask[:, :1])], axis=1)

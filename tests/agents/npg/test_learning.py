@@ -71,6 +71,7 @@ def test_line_search_shrinks_a_step_that_the_kl_limit_rejects_whole():
     assert not np.array_equal(before, after)
 
 
+@pytest.mark.slow  # ~17 s: two more compilations of the update.
 def test_line_search_shrinks_an_overshooting_step_until_the_surrogate_improves():
     """A step of delta 100 overshoots: its sampled surrogate falls, yet with no KL limit to
     speak of mjrl's NPG takes it; the line search shrinks it to one that improves."""
@@ -91,20 +92,33 @@ def test_line_search_refuses_when_no_shrunk_step_passes():
     np.testing.assert_array_equal(ravel_pytree(learner.get_variables(["policy"])[0])[0], before)
 
 
-def test_lambda_return_targets_are_monte_carlo_returns_at_lambda_one_on_terminated_episodes():
-    """GAE with lambda 1 telescopes to the Monte-Carlo return minus the value, so on episodes
-    that terminate both kinds of target fit the same value function; at lambda 0.5 they differ."""
+def test_lambda_returns_are_monte_carlo_returns_at_lambda_one_on_terminated_episodes():
+    """GAE with lambda 1 telescopes to the Monte-Carlo return minus the value; at 0.5 not."""
+    from tdrl_suite.agents.npg.natural_gradient import (
+        discounted_returns, generalized_advantages, lambda_returns)
+
     rng = np.random.default_rng(0)
-    batch = random_batch(_learner(), rng)
-    batch.terminated[:] = 1.0
+    rewards, values = rng.normal(size=(3, 6)), rng.normal(size=(3, 7))
+    mask = np.ones((3, 6)).astype(np.float32)
+    mask[1, 4:] = 0.0
+    terminated = np.ones(3, np.float32)
 
-    def fitted(targets, gae_lambda):
-        learner = _learner(value_targets=targets, gae_lambda=gae_lambda)
+    def targets(gae_lambda):
+        advantages = generalized_advantages(rewards, values, mask, terminated, 0.9, gae_lambda)
+        return lambda_returns(advantages, values, mask)
+
+    np.testing.assert_allclose(targets(1.0), discounted_returns(rewards, mask, 0.9), atol=1e-5)
+    assert np.abs(targets(0.5) - discounted_returns(rewards, mask, 0.9)).max() > 1e-2
+
+
+def test_value_targets_option_changes_what_the_value_function_fits():
+    batch = random_batch(_learner(), np.random.default_rng(0))
+    fitted = []
+    for targets in ("monte_carlo", "lambda_return"):
+        learner = _learner(value_targets=targets)
         learner.step(batch)
-        return ravel_pytree(learner.get_variables(["value"])[0])[0]
-
-    np.testing.assert_allclose(fitted("lambda_return", 1.0), fitted("monte_carlo", 1.0), atol=2e-5)
-    assert np.abs(fitted("lambda_return", 0.5) - fitted("monte_carlo", 0.5)).max() > 1e-3
+        fitted.append(ravel_pytree(learner.get_variables(["value"])[0])[0])
+    assert np.abs(fitted[0] - fitted[1]).max() > 1e-3
 
 
 def test_non_finite_batch_is_rejected():

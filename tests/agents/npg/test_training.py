@@ -1,6 +1,7 @@
 """NPG learns a dm_control suite task close to its maximum return, far above fixed policies."""
 
 import numpy as np
+import pytest
 
 from tdrl_suite.agents import environment_loop, workers
 from tdrl_suite.agents.npg import NPGConfig, train
@@ -30,6 +31,7 @@ def _random_policy_return(seeds):
 LEARNED_RETURN = 185.0
 
 
+@pytest.mark.slow  # ~35 s: trains cartpole-balance to near its maximum return.
 def test_npg_balances_cartpole_close_to_the_maximum_return():
     config = NPGConfig(num_trajectories=20, max_episode_steps=200)
     learner, history = train(FACTORY, config, num_iterations=20, seed=0)
