@@ -10,7 +10,7 @@ over all starts, in milliseconds, per task and overall: wall time of the whole c
 and of each stage, and the CPU time of the whole call.
 
 `--distribution`: at the start of `--episodes` seeded episodes per task, the affordances
-that the T-DRL conditioner hands the prior (`perceive`, then `tdrl.hand_affordances`),
+that the T-DRL conditioner hands the prior (the conditioner itself is run),
 against the box between the 1st and 99th percentiles, per dimension, of the affordances
 in that object's training tuples (`pose_dataset`). Prints per task the fraction of
 affordances inside the box, in each dimension and in all six, and, as its last line,
@@ -84,25 +84,23 @@ def training_box(object_name: str, libraries=None) -> np.ndarray:
     return np.percentile(affordances.reshape(-1, 6), [1, 99], axis=0) + np.stack([-BOX_MARGIN, BOX_MARGIN])
 
 
-def run_time_affordances(task_name: str, episodes: int, num_affordances: int = 5,
-                         seed: int = 0) -> np.ndarray:
-    """(episodes * num_affordances, 6): what the conditioner gives the prior at episode starts.
+def run_time_affordances(task_name: str, episodes: int, seed: int = 0) -> np.ndarray:
+    """(episodes * M, 6): what the T-DRL conditioner gives the prior at episode starts.
 
-    Episodes whose object perception cannot find are left out (the conditioner then uses
-    the mean reference pose, not the prior).
+    Runs the conditioner itself (`tdrl.PoseConditionerFactory`), so the measurement follows
+    whatever conversion it applies. Episodes whose object perception cannot find are left
+    out (the conditioner then uses the mean reference pose, not the prior).
     """
-    from tdrl_suite.agents.tdrl import hand_affordances
+    from tdrl_suite.agents.tdrl import PoseConditionerFactory
 
     env = tasks.load(task_name, seed=seed)
+    conditioner = PoseConditionerFactory(task_name.removeprefix("relocate_"))(env)
     rows = []
     for episode in range(episodes):
-        env.reset()
-        try:
-            percept = perception.perceive(env.physics, num_affordances=num_affordances, seed=episode)
-        except perception.PerceptionError:
-            continue
-        picks = np.arange(num_affordances) % len(percept.affordances)
-        rows.append(hand_affordances(percept.affordances)[picks])
+        timestep = env.reset()
+        _, extras = conditioner(timestep, np.random.default_rng([seed, episode]))
+        if extras["perceived"]:
+            rows.append(extras["affordances"])
     return np.concatenate(rows) if rows else np.zeros((0, 6), np.float32)
 
 
