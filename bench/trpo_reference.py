@@ -9,7 +9,9 @@ policy and value net, NPG's default size. It trains on ``suite.load(domain, task
 task_kwargs={"random": seed})`` with the suite's own time limit, evaluates the
 deterministic policy on ``--eval_episodes`` fixed episodes of a separately seeded copy at
 the first rollout boundary past every ``--eval_every`` steps and at the end, and writes
-``{"curve": [[env_steps, mean_return], ...], "final_return", "env_steps", ...}``.
+``{"curve": [[env_steps, mean_return], ...], "final_return", "env_steps", "train_stats", ...}``;
+``train_stats`` holds each update's sb3 training statistics (KL, line-search success, policy
+std, explained variance), to set beside NPG's ``metrics.csv``.
 """
 
 import functools
@@ -105,6 +107,25 @@ class PeriodicEvaluation(BaseCallback):
         return True
 
 
+class TrainStats(BaseCallback):
+    """Keeps what each ``TRPO.train`` logged, read at the next rollout's start (before the dump)."""
+
+    KEYS = ("kl_divergence_loss", "is_line_search_success", "std", "explained_variance", "value_loss")
+
+    def __init__(self):
+        super().__init__()
+        self.stats = {key: [] for key in self.KEYS}
+
+    def _on_rollout_start(self):
+        logged = self.model.logger.name_to_value
+        if "train/kl_divergence_loss" in logged:
+            for key in self.KEYS:
+                self.stats[key].append(float(logged[f"train/{key}"]))
+
+    def _on_step(self) -> bool:
+        return True
+
+
 def settings() -> dict:
     """The flags that decide the result, as ``bench.learning`` checks a finished run against them."""
     return {"env_steps": _ENV_STEPS.value, "eval_every": _EVAL_EVERY.value,
@@ -124,14 +145,15 @@ def main(argv):
     run_evaluation = functools.partial(
         evaluate, domain=domain, task=task, seed=_SEED.value, episodes=_EVAL_EPISODES.value)
     callback = PeriodicEvaluation(_EVAL_EVERY.value, run_evaluation)
+    train_stats = TrainStats()
     start = time.perf_counter()
-    model.learn(total_timesteps=budget, callback=callback)
+    model.learn(total_timesteps=budget, callback=[callback, train_stats])
     if not callback.curve or callback.curve[-1][0] != model.num_timesteps:
         callback.curve.append([model.num_timesteps, run_evaluation(model)])
     result = {"task": _TASK.value, "seed": _SEED.value, "settings": settings(),
               "env_steps": model.num_timesteps, "curve": callback.curve,
               "final_return": callback.curve[-1][1], "trpo_kwargs": kwargs,
-              "wall_seconds": time.perf_counter() - start}
+              "train_stats": train_stats.stats, "wall_seconds": time.perf_counter() - start}
     with open(_OUT.value + ".tmp", "w") as f:
         json.dump(result, f, indent=2)
     os.replace(_OUT.value + ".tmp", _OUT.value)

@@ -1,12 +1,13 @@
 """Evaluates a pose checkpoint against simple baselines on the held-out tuples.
 
-    python -m launch.eval_pose --output_dir=/tmp/pose_eval [--json]
+    python -m launch.eval_pose --output_dir=/tmp/pose_eval [--json] [--squeeze=0.2]
 
 Prints per-joint MSE and RMSE as % of joint range for the transformer, the mean reference
 pose, nearest-neighbour retrieval by affordance and an MLP of similar parameter count
 (trained here with the transformer's optimiser, criterion and seed), then each method's
-hold rate per object: the pose commanded at the held-out grasp's placement must keep the
-object in the hand through the grasp library's lift and shake (ground truth beside them).
+hold rate per object: the pose commanded at the held-out grasp's placement (plus
+``--squeeze`` of the power synergy's span, for every method alike) must keep the object in
+the hand through the grasp library's lift and shake (ground truth beside them).
 Writes ``pose_eval.json`` and a Figure-3-style ``pose_eval.png`` into ``--output_dir``
 (``tdrl_suite.models.pose_evaluation``); with ``--json`` the last line printed is
 ``{"hold_rate": {method: {object: rate}}, "worst_joint_rmse_pct": {method: value},
@@ -27,6 +28,9 @@ _TUPLES = flags.DEFINE_string(
 _LIBRARY = flags.DEFINE_string("library", None,
                                "Grasp library of the default tuples and the hold test (default: shipped).")
 _HOLD = flags.DEFINE_bool("hold", True, "Test whether each pose holds its object (default tuples only).")
+_SQUEEZE = flags.DEFINE_float(
+    "squeeze", 0.0, "Hold test: add this fraction of the power synergy's span to every commanded "
+    "pose (0: the pose itself; the finger servos at the contact angles press little).")
 _JSON = flags.DEFINE_bool("json", False, "Print the summary as one JSON object, last.")
 _OUTPUT_DIR = flags.DEFINE_string("output_dir", "pose_eval", "Where the PNG and JSON go.")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the MLP baseline and its validation split.")
@@ -49,7 +53,8 @@ def main(argv):
     else:
         source = train_pose.load_tuple_source(_TUPLES.value)
     c = pose_evaluation.compare(source, _CHECKPOINT.value, _SEED.value, _VAL_FRACTION.value,
-                                _MLP_MAX_STEPS.value, libraries if _HOLD.value else None)
+                                _MLP_MAX_STEPS.value, libraries if _HOLD.value else None,
+                                _SQUEEZE.value)
     print(f"{len(c.test_targets)} held-out tuples; transformer "
           f"{pose_evaluation.parameter_count(c.prior.variables)} parameters, MLP "
           f"{pose_evaluation.parameter_count(c.mlp_result.variables)} ({c.mlp_result.steps} steps, "

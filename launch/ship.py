@@ -17,6 +17,9 @@ from tdrl_suite.experiments import checkpointing, config as config_lib, shipped
 _WORKDIR = flags.DEFINE_string("workdir", None, "A run directory written by launch.run.", required=True)
 _TRAINED_AT = flags.DEFINE_string(
     "trained_at", None, "The commit that trained the run (default: this checkout's).")
+_POSE_DATA_DIR = flags.DEFINE_string(
+    "pose_data_dir", None, "The grasp library and pose prior the run was trained with "
+    "(grasp_library.npz, pose_prior.msgpack; default: the package's).")
 _POLICIES_DIR = flags.DEFINE_string(
     "policies_dir", shipped.POLICIES_DIR, "Where shipped policies live (default: the package's).")
 
@@ -26,7 +29,8 @@ def main(argv):
     if len(argv) > 1:
         sys.exit(f"launch.ship: error: unexpected arguments {argv[1:]}")
     try:
-        print(shipped.export_policy(_WORKDIR.value, _POLICIES_DIR.value, _TRAINED_AT.value))
+        print(shipped.export_policy(_WORKDIR.value, _POLICIES_DIR.value, _TRAINED_AT.value,
+                                    _POSE_DATA_DIR.value))
     except (config_lib.UsageError, FileNotFoundError, checkpointing.CheckpointError) as error:
         print(f"launch.ship: error: {error}", file=sys.stderr)
         sys.exit(2)

@@ -5,42 +5,18 @@ object in the first frame, queries the pose prior once with the M affordances an
 N - 1 reference poses drawn, seeded, from the object's training grasps, sets the
 episode's target pose on the task (reward 'pose', the paper's Eq. 6), and appends
 the pose to every observation of the episode. This is the only place where task,
-perception and prior meet, so the one conversion between their conventions,
-`hand_affordances`, lives here.
+perception and prior meet at run time; the conversion from perception's grasps to the
+prior's inputs is `models.prior_inputs.prior_affordances`, which grasp synthesis also uses.
 """
 
 import dataclasses
+import os
 
 import numpy as np
 from absl import logging
-from scipy.spatial.transform import Rotation
 
 from tdrl_suite.agents import interfaces
 from tdrl_suite.tasks.joints import FINGER_JOINTS
-
-
-# Perception's grasp frame has x along the closing axis, y across the fingers and z along
-# the approach (down, for a grasp from above); the grasp library's hand frame has x across
-# the fingers (thumb to little finger), y along the fingers (the power grasp closes the
-# fingers onto the thumb along it) and z out of the back of the palm (up, palm down).
-# Columns: the hand's axes in perception's frame.
-_HAND_IN_PERCEPTION_FRAME = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-
-
-def hand_affordances(perceived: np.ndarray) -> np.ndarray:
-    """(M, 6) perception affordances -> the grasp library's convention (what the prior takes).
-
-    Same position; the orientation becomes the hand's (see `grasps`: a grasp from above
-    is (x, y, z, 0, 0, yaw)). A closing axis has no sign, so the hand may also turn by pi
-    about its palm normal; the turn with the smaller |yaw| is kept, as the library's hand
-    yaws lie within the arm's reach around 0.
-    """
-    perceived = np.asarray(perceived, np.float64)
-    hand = Rotation.from_euler("xyz", perceived[:, 3:]).as_matrix() @ _HAND_IN_PERCEPTION_FRAME
-    angles = Rotation.from_matrix(hand).as_euler("xyz")
-    turned = Rotation.from_matrix(hand @ np.diag([-1.0, -1.0, 1.0])).as_euler("xyz")
-    angles = np.where(np.abs(turned[:, 2:]) < np.abs(angles[:, 2:]), turned, angles)
-    return np.concatenate([perceived[:, :3], angles], axis=1).astype(np.float32)
 
 
 class PoseConditioner(interfaces.EpisodeConditioner):
@@ -54,8 +30,10 @@ class PoseConditioner(interfaces.EpisodeConditioner):
 
     def __init__(self, environment, prior, training_poses: np.ndarray, camera=None):
         from tdrl_suite import perception  # Renders with EGL: imported only for T-DRL.
+        from tdrl_suite.models import prior_inputs  # Loads JAX, which the prior needs anyway.
 
         self._perception = perception
+        self._prior_inputs = prior_inputs
         self._environment = environment
         self._prior = prior
         self._camera = perception.PERCEPTION_CAMERA if camera is None else camera
@@ -89,9 +67,7 @@ class PoseConditioner(interfaces.EpisodeConditioner):
             pose = references.mean(axis=0)
             perceived = False
         else:
-            # Fewer grasps than M fit the object: repeat them, best first, to fill M tokens.
-            rows = np.arange(self._num_affordances) % len(percept.affordances)
-            affordances = hand_affordances(percept.affordances)[rows]
+            affordances = self._prior_inputs.prior_affordances(percept, self._num_affordances)
             pose = np.asarray(self._prior(affordances, references), np.float32)
             perceived = True
         self._environment.task.set_target_pose(pose)
@@ -122,6 +98,22 @@ class MeanPoseConditioner(interfaces.EpisodeConditioner):
         del timestep, rng
         self._environment.task.set_target_pose(self._pose)
         return self._pose.copy(), {"target_pose": self._pose.copy()}
+
+
+# A directory of pose data holds these files, as `tdrl_suite/data/` does: a shipped policy
+# keeps the grasp library and prior its conditioner was trained with beside it.
+POSE_DATA_FILES = {"library_path": "grasp_library.npz", "prior_path": "pose_prior.msgpack"}
+
+
+def pose_data_paths(directory: str | None) -> dict:
+    """``PoseConditionerFactory`` keywords for the pose data in ``directory`` (None: the package's)."""
+    if directory is None:
+        return {}
+    paths = {key: os.path.join(directory, name) for key, name in POSE_DATA_FILES.items()}
+    missing = [path for path in paths.values() if not os.path.isfile(path)]
+    if missing:
+        raise FileNotFoundError(f"pose data directory {directory!r} lacks {', '.join(missing)}")
+    return paths
 
 
 @dataclasses.dataclass(frozen=True)

@@ -32,8 +32,9 @@ class AgentSetup:
     conditioner_factory: Callable | None = None
 
 
-def make_agent(config: ExperimentConfig) -> AgentSetup:
-    """The agent of ``config``."""
+def make_agent(config: ExperimentConfig, pose_data_dir: str | None = None) -> AgentSetup:
+    """The agent of ``config``; its pose conditioner reads the grasp library and pose prior
+    in ``pose_data_dir`` (``tdrl.POSE_DATA_FILES``; None: the package's)."""
     if config.agent == "npg" and config.reward == "pose":
         raise UsageError(
             "--reward=pose needs a per-episode target pose, which agent 'npg' does not set; "
@@ -42,8 +43,9 @@ def make_agent(config: ExperimentConfig) -> AgentSetup:
     if config.agent != "npg":
         from tdrl_suite.agents import tdrl
 
+        paths = tdrl.pose_data_paths(pose_data_dir)
         factories.append(tdrl.PoseConditionerFactory(config.task[len("relocate_"):],
-                                                     pose_prior=config.pose_prior))
+                                                     pose_prior=config.pose_prior, **paths))
     if config.npg.observe_expert_plan:
         if config.is_dmc:
             raise UsageError(f"--config.observe_expert_plan needs a Relocate task's scripted "

@@ -71,10 +71,11 @@ def build_learner(run_config: config_lib.ExperimentConfig, setup: agent_setup.Ag
                                 behaviour_clone=behaviour_clone)
 
 
-def acting_learner(run_config: config_lib.ExperimentConfig):
+def acting_learner(run_config: config_lib.ExperimentConfig, pose_data_dir: str | None = None):
     """(agent setup, environment factory, freshly initialised learner) of a run, built
-    without demonstrations or cloning: restore parameters into it to act."""
-    setup = agent_setup.make_agent(run_config)
+    without demonstrations or cloning: restore parameters into it to act. ``pose_data_dir``:
+    see ``agent_setup.make_agent``."""
+    setup = agent_setup.make_agent(run_config, pose_data_dir)
     factory = environments.make_environment_factory(
         run_config.task, run_config.reward, run_config.horizon)
     return setup, factory, build_learner(run_config, setup, factory, behaviour_clone=False)

@@ -3,8 +3,10 @@
 A shipped policy is a directory ``tdrl_suite/data/policies/<task>/`` holding the run's
 ``config.json`` (the same file as in its workdir), ``policy.msgpack`` (the policy's
 parameters, input standardisation included, as ``flax.serialization.to_bytes`` writes
-them) and ``provenance.json`` (the run, its iteration, the commit that trained it and
-its held-out evaluation). ``launch.ship`` writes one from a workdir; ``launch.evaluate
+them), ``provenance.json`` (the run, its iteration, the commit that trained it and
+its held-out evaluation) and, for the agents with a pose conditioner, the grasp library
+and pose prior it was trained with (``tdrl.POSE_DATA_FILES``): the policy observes the
+prior's pose, so it acts with the same data when the package's are regenerated. ``launch.ship`` writes one from a workdir; ``launch.evaluate
 --shipped=<task>`` evaluates it on the run's own held-out episodes.
 """
 
@@ -17,11 +19,12 @@ import jax
 import numpy as np
 
 from tdrl_suite import atomic
+from tdrl_suite.agents import tdrl
 from tdrl_suite.experiments import evaluation, run_experiment
 from tdrl_suite.experiments import config as config_lib
 
-POLICIES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                            "data", "policies")
+DATA_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
+POLICIES_DIR = os.path.join(DATA_DIR, "policies")
 POLICY_FILE = "policy.msgpack"
 PROVENANCE_FILE = "provenance.json"
 
@@ -52,12 +55,15 @@ def _commit() -> str:
     return commit + (" (with uncommitted changes)" if dirty else "")
 
 
-def export_policy(workdir: str, policies_dir: str = POLICIES_DIR, trained_at: str | None = None) -> str:
+def export_policy(workdir: str, policies_dir: str = POLICIES_DIR, trained_at: str | None = None,
+                  pose_data_dir: str | None = None) -> str:
     """Writes the newest checkpoint's policy of ``workdir`` as its task's shipped policy.
 
     ``trained_at`` names the commit that trained the run (default: this checkout's, which
-    is right only when the run was trained here unchanged). The evaluations found in the
-    workdir (``eval*.json``) go into the provenance. Returns the shipped directory.
+    is right only when the run was trained here unchanged); ``pose_data_dir`` holds the
+    grasp library and pose prior it was trained with (default: the package's, right under
+    the same condition), copied beside the policy. The evaluations found in the workdir
+    (``eval*.json``) go into the provenance. Returns the shipped directory.
     """
     run_config, _, _, learner = run_experiment.latest_learner(workdir)
     if run_config.is_dmc:
@@ -73,6 +79,13 @@ def export_policy(workdir: str, policies_dir: str = POLICIES_DIR, trained_at: st
     with atomic.atomic_open(os.path.join(target, POLICY_FILE)) as f:
         f.write(flax.serialization.to_bytes(policy))
     config_lib.save_config(target, run_config)
+    if run_config.agent != "npg":
+        source = pose_data_dir or DATA_DIR
+        tdrl.pose_data_paths(source)  # Both files are there, or a clear error.
+        for name in tdrl.POSE_DATA_FILES.values():
+            with open(os.path.join(source, name), "rb") as f, \
+                    atomic.atomic_open(os.path.join(target, name)) as out:
+                out.write(f.read())
     config_lib.write_json_atomically(os.path.join(target, PROVENANCE_FILE), {
         "run": os.path.basename(os.path.normpath(workdir)), "run_name": run_config.run_name(),
         "iteration": learner.version, "trained_at_commit": trained_at or _commit(),
@@ -92,7 +105,8 @@ def load_policy(task: str, policies_dir: str = POLICIES_DIR):
             f"no shipped policy for {task!r}; shipped: {', '.join(available) or 'none'}")
     directory = os.path.join(policies_dir, task)
     run_config, _ = config_lib.load_config(directory)
-    setup, factory, learner = run_experiment.acting_learner(run_config)
+    pose_data = directory if run_config.agent != "npg" else None
+    setup, factory, learner = run_experiment.acting_learner(run_config, pose_data)
     (template,) = learner.get_variables(["policy"])
     path = os.path.join(directory, POLICY_FILE)
     with open(path, "rb") as f:

@@ -1,13 +1,17 @@
 """The library of natural grasps per object: synthesis in simulation, file format, loading.
 
-Grasp synthesis (`synthesize`, run by `python -m launch.make_grasps`): per object,
-sample a perturbed top grasp from `placement.TOP_GRASPS` at a ground-truth affordance
-(perception is not used: `tdrl_suite.perception` had no affordances when this was
-written, and ground truth makes the library reproducible), place the pre-shaped hand
-there (`placement.ArmIK`), close along the power synergy until each finger touches,
-lift 15 cm and shake; keep grasps that hold, hold again when replayed, and do not hold
-with the hand left open. Ten diverse grasps per object (farthest-point sampling),
-8 train / 2 test, all from a seed.
+Grasp synthesis (`synthesize`, run by `python -m launch.make_grasps`): per object, each
+attempt takes a scene from the task's own reset (the object anywhere in its reset range,
+at any yaw), perceives it exactly as the T-DRL conditioner does at an episode's start
+and keeps what the pose prior would be given there (`models.prior_inputs`), then takes
+the scripted expert's grasp in that scene (`demos.plan_grasp`: the grasp its
+demonstrations make, so the prior's target poses and the demonstrations agree; the
+hammer's and the camera's are the diagonal grasps), places the pre-shaped hand there
+(`placement.ArmIK`), closes along the power synergy until each finger touches, lifts
+15 cm and shakes. A grasp is kept if it holds, holds again when replayed, and does not
+hold with the hand left open. The first `GRASPS_PER_OBJECT` kept grasps make the
+library (scenes are independent draws, so they spread as the task's resets do), split
+by grasp into train and test, all from a seed.
 
 Affordance convention: (x, y, z, roll, pitch, yaw), world frame, metres and radians;
 (x, y, z) is where the grasp site goes, (roll, pitch, yaw) the extrinsic x-y-z Euler
@@ -18,31 +22,27 @@ so a top grasp is (x, y, z, 0, 0, yaw) with yaw the hand's rotation about world 
 import dataclasses
 import importlib.resources
 
+import mujoco
 import numpy as np
 
 from tdrl_suite import atomic
 from tdrl_suite.expert.placement import (
-    NUM_PLACEMENT_JOINTS, POWER_GRASP, PRESHAPE, TOP_GRASPS, ArmIK, arm_control,
-    grasp_site_offset, wrist_control, yaw_matrix)
+    POWER_GRASP, PRESHAPE, ArmIK, arm_control, wrist_control, yaw_matrix)
 from tdrl_suite.tasks import joints
 
-LIBRARY_SCHEMA_VERSION = 1
+LIBRARY_SCHEMA_VERSION = 2  # 2: grasps in the task's reset scenes, with the prior's inputs.
 LIBRARY_FILE = "grasp_library.npz"
 REGENERATE_COMMAND = "python -m launch.make_grasps"
-GRASPS_PER_OBJECT, TEST_GRASPS_PER_OBJECT = 10, 2
+GRASPS_PER_OBJECT, TEST_FRACTION = 100, 0.2  # The test split: a fifth of the grasps.
+NUM_PERCEIVED = 5  # Affordances kept per scene: the prior's M (`pose_dataset.NUM_AFFORDANCES`).
+# Scene seeds come from SeedSequence([seed, _SCENE_STREAM, attempt]), away from the
+# seeds that evaluations and benchmarks reset the tasks with.
+_SCENE_STREAM = 7
 _FINGER_GROUPS = ("FF", "MF", "RF", "LF", "TH")
 _BODY_PREFIXES = {"FF": "ff", "MF": "mf", "RF": "rf", "LF": "lf", "TH": "th"}
-# Synthesis places the object here (x, y on the table) with a yaw chosen per grasp.
-_OBJECT_XY = (0.0, 0.05)
 _CLOSE_STEPS, _SQUEEZE = 30, 1.0  # Closing budget (steps); extra flexion after contact (rad).
 _LIFT, _LIFT_STEPS, _SHAKE_STEPS = 0.15, 30, 60
 _SHAKE_AMPLITUDE, _SHAKE_HZ = 0.03, 2.0  # m, Hz: +-3 cm in x and y at 2 Hz after the lift.
-
-
-# Synthesis perturbs a top grasp by up to these (m, m, m, rad) for diversity: larger
-# perturbations lose many grasps, these keep most (measured on the bottle:
-# results/README.md, 'Grasp synthesis').
-_PERTURBATION = dict(along=0.01, height=0.004, forward=0.005, yaw=0.06)
 
 
 def _finger_group_masks():
@@ -76,12 +76,28 @@ class _Contacts:
         return touching
 
 
+def _object_quaternion(prop_spec, yaw):
+    """The prop's orientation at rest turned by `yaw` about world z, as the task's reset has it."""
+    quaternion = np.empty(4)
+    mujoco.mju_mulQuat(quaternion, np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]),
+                       np.array(prop_spec.rest_quaternion, float))
+    return quaternion
+
+
+def _object_yaw(physics, prop) -> float:
+    """The yaw about world z that turns the prop's rest orientation into its current one."""
+    quaternion, rest_inverse = np.empty(4), np.empty(4)
+    mujoco.mju_negQuat(rest_inverse, np.array(prop.spec.rest_quaternion, float))
+    mujoco.mju_mulQuat(quaternion, physics.bind(prop.body).xquat, rest_inverse)
+    return float(2 * np.arctan2(quaternion[3], quaternion[0]))
+
+
 def _place(env, object_position, object_yaw, placement):
     """Resets `env`, puts the object at rest at the pose and the hand at `placement`."""
     env.reset()
     physics, task = env.physics, env.task
     task.prop.set_pose(physics, position=object_position,
-                       quaternion=[np.cos(object_yaw / 2), 0, 0, np.sin(object_yaw / 2)])
+                       quaternion=_object_quaternion(task.prop.spec, object_yaw))
     task.prop.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
     hand = physics.bind(task.hand.joints)
     hand.qpos = np.r_[placement, PRESHAPE]
@@ -127,21 +143,6 @@ def replay_grasp(env, grasp: dict) -> bool:
     return _lift_and_shake(env, grasp["placement"], grasp["finger_commands"])
 
 
-def _sample_candidate(object_name, prop_spec, rng):
-    """A perturbed top grasp and object pose for one attempt."""
-    options = TOP_GRASPS[object_name]
-    grasp = options[rng.integers(len(options))]
-    noise = lambda key: rng.uniform(-1.0, 1.0) * _PERTURBATION[key]  # noqa: E731
-    grasp = grasp._replace(along=grasp.along + noise("along"), height=grasp.height + noise("height"),
-                           forward=grasp.forward + noise("forward"))
-    hand_yaw = rng.uniform(-0.6, 0.6)
-    # Either end of the object may point to the thumb side (as in the demos).
-    axis_yaw = hand_yaw - (grasp.yaw_offset or 0.0) + noise("yaw") + np.pi * rng.integers(2)
-    object_position = np.array([*_OBJECT_XY, prop_spec.rest_height])
-    offset = grasp_site_offset(grasp, axis_yaw, hand_yaw)
-    return object_position, axis_yaw, offset, hand_yaw
-
-
 def _synergy_close(env, placement, contacts):
     """Closes along the power synergy; each finger stops (and squeezes) on contact.
 
@@ -174,17 +175,16 @@ def _synergy_close(env, placement, contacts):
 
 
 def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | None = None) -> list[dict]:
-    """Grasps of `object_name` that hold through the lift-and-shake test.
+    """Grasps of `object_name` that hold through the lift-and-shake test, one per scene.
 
-    Stops after `num_attempts` attempts, or once `enough` grasps hold.
-
-    Each attempt samples a ground-truth top-grasp affordance on the object (perception
-    is not used, so every grasp is reproducible from the seed), places the pre-shaped
-    hand there, closes with the synergy controller until contact and keeps the grasp
-    if the object stays in the hand through the shake, also when replayed, and not
-    when replayed with the fingers left in the pre-shape.
+    Stops after `num_attempts` attempts, or once `enough` grasps hold. See the module
+    docstring for an attempt; scenes where perception finds no grasp, where the expert's
+    grasp point is out of the arm's reach or where the pre-shaped hand overlaps the object
+    are skipped.
     """
-    from tdrl_suite import tasks  # Deferred: tasks imports are heavy and only needed here.
+    from tdrl_suite import perception, tasks  # Deferred: heavy, and only needed here.
+    from tdrl_suite.expert import demos
+    from tdrl_suite.models import prior_inputs
 
     _check_object(object_name)
     env = tasks.load(f"relocate_{object_name}", seed=seed)
@@ -192,16 +192,27 @@ def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | Non
     task = env.task
     ik = ArmIK(env.physics, task.hand)
     contacts = _Contacts(env.physics, task.hand, task.prop)
-    rng = np.random.default_rng(seed)
     kept = []
-    for _ in range(num_attempts):
+    for attempt in range(num_attempts):
         if enough is not None and len(kept) >= enough:
             break
-        object_position, object_yaw, offset, hand_yaw = _sample_candidate(object_name, task.prop.spec, rng)
-        _place(env, object_position, object_yaw, np.zeros(NUM_PLACEMENT_JOINTS))
-        com = task.object_position(env.physics)  # The centre of mass, not the body frame.
-        site = com + offset
-        placement = ik.solve(site, hand_yaw)
+        scene_seed = int(np.random.SeedSequence([seed, _SCENE_STREAM, attempt]).generate_state(1)[0])
+        env.random_state.seed(scene_seed)
+        env.reset()
+        physics = env.physics
+        try:
+            percept = perception.perceive(physics, num_affordances=NUM_PERCEIVED,
+                                          seed=np.random.default_rng([scene_seed, 1]))
+        except perception.PerceptionError:
+            continue
+        perceived = prior_inputs.prior_affordances(percept, NUM_PERCEIVED)
+        object_position = physics.bind(task.prop.body).xpos.copy()
+        object_yaw = _object_yaw(physics, task.prop)
+        com = task.object_position(physics)  # The centre of mass, not the body frame.
+        plan = demos.plan_grasp(physics, task, ik)
+        placement = ik.solve(plan.grasp_point, plan.yaw)
+        if ik.position_error(placement, plan.grasp_point) > demos.REACHED:
+            continue
         _place(env, object_position, object_yaw, placement)
         for _ in range(5):
             _step(env, placement[:6], placement[6:], PRESHAPE)
@@ -210,32 +221,19 @@ def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | Non
         closed = _synergy_close(env, placement, contacts)
         if closed is None or not _lift_and_shake(env, placement, closed[1]):
             continue
+        offset = plan.grasp_point - com
         grasp = dict(
             finger_pose=closed[0], finger_commands=closed[1], placement=placement,
-            affordance=np.r_[site, 0.0, 0.0, hand_yaw],
+            affordance=np.r_[plan.grasp_point, 0.0, 0.0, plan.yaw],
             object_pose=np.r_[object_position, object_yaw],
-            object_affordance=np.r_[yaw_matrix(-object_yaw) @ offset, 0.0, 0.0, hand_yaw - object_yaw])
+            object_affordance=np.r_[yaw_matrix(-object_yaw) @ offset, 0.0, 0.0, plan.yaw - object_yaw],
+            perceived_affordances=perceived, scene_seed=scene_seed)
         # Keep only grasps that also hold when replayed from the library's own fields,
         # and that the fingers make: some placements wedge the object (measured on the
         # bottle: results/README.md, 'Grasp synthesis').
         if replay_grasp(env, grasp) and not replay_grasp(env, dict(grasp, finger_commands=PRESHAPE)):
             kept.append(grasp)
     return kept
-
-
-def select_diverse(grasps: list[dict], count: int, seed: int) -> list[dict]:
-    """`count` grasps by farthest-point sampling on finger pose and object-frame affordance."""
-    if len(grasps) < count:
-        raise ValueError(f"need {count} holding grasps to choose from, got {len(grasps)}")
-    features = np.array([np.r_[g["finger_pose"], 10.0 * g["object_affordance"][:3],
-                               g["object_affordance"][5]] for g in grasps])
-    features = (features - features.mean(0)) / (features.std(0) + 1e-6)
-    chosen = [int(np.random.default_rng(seed).integers(len(grasps)))]
-    distance = np.linalg.norm(features - features[chosen[0]], axis=1)
-    while len(chosen) < count:
-        chosen.append(int(np.argmax(distance)))
-        distance = np.minimum(distance, np.linalg.norm(features - features[chosen[-1]], axis=1))
-    return [grasps[i] for i in chosen]
 
 
 # -------------------------------------------------------------------- the library
@@ -255,7 +253,11 @@ class GraspLibrary:
         the module docstring, at the grasp's object pose.
       object_affordances: (N, 6) the same in the object frame (position relative to
         the object's frame, yaw relative to the object's yaw).
-      object_poses: (N, 4) object x, y, z and yaw (it rests on the table).
+      object_poses: (N, 4) object x, y, z and yaw (it rests on the table; the yaw turns
+        its rest orientation about world z, as the task's reset does).
+      perceived_affordances: (N, M, 6) what the pose prior is given in the grasp's scene
+        (`models.prior_inputs.prior_affordances` of perception's best M grasps there).
+      scene_seeds: (N,) the seed of the task reset that made each grasp's scene.
       split: (N,) 'train' or 'test'.
     """
 
@@ -268,6 +270,8 @@ class GraspLibrary:
     affordances: np.ndarray
     object_affordances: np.ndarray
     object_poses: np.ndarray
+    perceived_affordances: np.ndarray
+    scene_seeds: np.ndarray
     split: np.ndarray
 
     def grasp(self, index: int) -> dict:
@@ -278,16 +282,18 @@ class GraspLibrary:
 
 
 _ARRAY_FIELDS = ("finger_poses", "finger_commands", "placements", "affordances",
-                 "object_affordances", "object_poses", "split")
+                 "object_affordances", "object_poses", "perceived_affordances", "scene_seeds",
+                 "split")
 _GRASP_KEYS = {"finger_poses": "finger_pose", "finger_commands": "finger_commands",
                "placements": "placement", "affordances": "affordance",
-               "object_affordances": "object_affordance", "object_poses": "object_pose"}
+               "object_affordances": "object_affordance", "object_poses": "object_pose",
+               "perceived_affordances": "perceived_affordances", "scene_seeds": "scene_seed"}
 
 
 def build_library(object_name: str, grasps: list[dict], seed: int) -> GraspLibrary:
     """A library from chosen grasps, with a seeded train/test split."""
     split = np.full(len(grasps), "train")
-    split[np.random.default_rng(seed).permutation(len(grasps))[:TEST_GRASPS_PER_OBJECT]] = "test"
+    split[np.random.default_rng(seed).permutation(len(grasps))[:round(TEST_FRACTION * len(grasps))]] = "test"
     arrays = {field: np.array([g[key] for g in grasps]) for field, key in _GRASP_KEYS.items()}
     return GraspLibrary(object_name=object_name, joint_names=joints.FINGER_JOINTS,
                         placement_joint_names=joints.ARM_JOINTS + joints.WRIST_JOINTS,

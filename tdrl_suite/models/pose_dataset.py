@@ -1,21 +1,24 @@
 """Transformer tuples from the grasp library (the paper's M = 5, N - 1 = 4 recipe).
 
-A tuple is five grasps of one object: the first is the *target* grasp, the other
-four are *reference* grasps from the same object's training grasps (all five
-distinct). Its arrays are
+A tuple is what the T-DRL conditioner gives the prior at an episode's start, made from
+one *target* grasp of the library: its arrays are
 
-- `affordances (5, 6)`: the world-frame affordances of the five grasps, target first;
-- `reference_poses (4, 22)`: the finger poses of grasps 2-5, in the order of
-  affordances 2-5 (so affordance k + 1 goes with reference pose k);
-- `target_pose (22,)`: the finger pose of the target grasp (matched to affordance 1).
+- `affordances (5, 6)`: the prior's inputs perceived in the target grasp's scene
+  (`GraspLibrary.perceived_affordances`: perception's best five grasps there, by
+  `models.prior_inputs.prior_affordances`, best first), the same function and the same
+  scene distribution as at run time;
+- `reference_poses (4, 22)`: the finger poses of four other training grasps of the same
+  object, all distinct (at run time the conditioner draws four training poses);
+- `target_pose (22,)`: the finger pose of the target grasp, the one the expert's grasp
+  closes to in that scene.
 
 Finger poses are in `joints.FINGER_JOINTS` order (the library's `joint_names`).
-Training tuples take every grasp from the 8 training grasps of an object: there are
-8 * 7 * 6 * 5 * 4 = 6,720 ordered tuples per object, of which `TRAIN_TUPLES_PER_OBJECT`
-(2,750, so 16,500 over six objects) are drawn without replacement. Test tuples take
-their target from the 2 held-out grasps and the references from the training grasps
-(2 * 1,680 possible per object); 250 over six objects, split as evenly as possible.
-Train and test targets are therefore disjoint grasps.
+Training tuples take their target and references from an object's training grasps;
+`TRAIN_TUPLES_PER_OBJECT` (2,750, so 16,500 over six objects) distinct tuples are drawn
+per object. Test tuples take their target from the held-out grasps and the references
+from the training grasps; 250 over six objects, split as evenly as possible and spread
+evenly over each object's held-out grasps. Train and test targets are therefore
+disjoint grasps (and scenes).
 """
 
 import numpy as np
@@ -30,25 +33,26 @@ TEST_TUPLES = 250
 DEFAULT_SEED = 0
 
 
-def _ordered_tuples(targets, references, count, rng):
-    """`count` distinct (target, 4 distinct references) index rows, drawn uniformly.
+def _draw_rows(targets, references, count, rng):
+    """`count` distinct (target, 4 distinct references other than the target) index rows.
 
-    Enumerates every ordered choice (at most a few thousand per object) and samples
-    rows without replacement, so tuples never repeat.
+    Targets cycle through `targets` in a shuffled order, so each is used about equally;
+    references are drawn uniformly. Raises if fewer than `count` distinct rows exist.
     """
-    rows = []
-    for target in targets:
-        others = np.array([r for r in references if r != target])
-        for a in others:
-            for b in others:
-                for c in others:
-                    for d in others:
-                        if len({a, b, c, d}) == NUM_REFERENCES:
-                            rows.append((target, a, b, c, d))
-    rows = np.array(rows)
-    if count > len(rows):
-        raise ValueError(f"asked for {count} tuples, only {len(rows)} distinct ones exist")
-    return rows[np.sort(rng.choice(len(rows), count, replace=False))]
+    others = len(references) - 1 if np.isin(targets, references).all() else len(references)
+    possible = len(targets) * np.prod(np.arange(others - NUM_REFERENCES + 1, others + 1), dtype=float)
+    if count > possible or others < NUM_REFERENCES:
+        raise ValueError(f"asked for {count} tuples, only {int(possible)} distinct ones exist")
+    order = rng.permutation(targets)
+    rows, seen = [], set()
+    while len(rows) < count:
+        target = order[len(rows) % len(order)]
+        pool = references[references != target]
+        row = (int(target), *(int(i) for i in rng.choice(pool, NUM_REFERENCES, replace=False)))
+        if row not in seen:
+            seen.add(row)
+            rows.append(row)
+    return np.array(rows)
 
 
 def _rows(libraries: dict, split: str, seed: int):
@@ -62,7 +66,7 @@ def _rows(libraries: dict, split: str, seed: int):
     for (name, library), count in zip(libraries.items(), per_object):
         train_ids = np.flatnonzero(library.split == "train")
         target_ids = train_ids if split == "train" else np.flatnonzero(library.split == "test")
-        rows[name] = _ordered_tuples(target_ids, train_ids, int(count), rng)
+        rows[name] = _draw_rows(target_ids, train_ids, int(count), rng)
     return rows
 
 
@@ -71,7 +75,7 @@ def make_tuples(libraries: dict, split: str, seed: int = DEFAULT_SEED):
     affordances, references, targets = [], [], []
     for name, rows in _rows(libraries, split, seed).items():
         library = libraries[name]
-        affordances.append(library.affordances[rows])
+        affordances.append(library.perceived_affordances[rows[:, 0]])
         references.append(library.finger_poses[rows[:, 1:]])
         targets.append(library.finger_poses[rows[:, 0]])
     return (np.concatenate(affordances).astype(np.float32),

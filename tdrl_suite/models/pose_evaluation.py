@@ -56,17 +56,25 @@ def table(errors: dict) -> str:
     return "\n".join(lines)
 
 
-def hold_rates(predictions: dict, targets: list, libraries: dict, seed: int = 0) -> dict:
+def hold_rates(predictions: dict, targets: list, libraries: dict, seed: int = 0,
+               squeeze: float = 0.0) -> dict:
     """{method: {object: fraction of its test tuples whose pose holds}}, ground truth first.
 
     ``predictions`` maps a method to (n, 22) poses for the n test tuples whose targets are
     ``targets`` ((object, library grasp index), ``pose_dataset.target_grasps``). Each pose
     is commanded to the fingers at the target grasp's placement and object pose and must
-    survive ``grasps.replay_grasp``'s lift and shake. Replays are deterministic, so a pose
-    repeated for the same grasp is replayed once.
+    survive ``grasps.replay_grasp``'s lift and shake. With ``squeeze`` > 0 the command is
+    the pose plus that fraction of the power synergy's span (pre-shape to power grasp),
+    within the joint limits, for every method alike: the finger servos commanded to the
+    contact angles themselves press little on the object. Replays are deterministic, so a
+    pose repeated for the same grasp is replayed once.
     """
     from tdrl_suite import tasks
     from tdrl_suite.expert import grasps
+    from tdrl_suite.expert.placement import POWER_GRASP, PRESHAPE
+
+    if not squeeze >= 0.0:
+        raise ValueError(f"squeeze must be >= 0, got {squeeze}")
 
     if any(len(poses) != len(targets) for poses in predictions.values()):
         raise ValueError(f"every method needs one pose per test tuple ({len(targets)})")
@@ -77,7 +85,9 @@ def hold_rates(predictions: dict, targets: list, libraries: dict, seed: int = 0)
         if key not in replays:
             if name not in environments:
                 environments[name] = tasks.load(f"relocate_{name}", seed=seed)
-            grasp = dict(libraries[name].grasp(index), finger_commands=np.asarray(pose, np.float64))
+            command = np.clip(np.asarray(pose, np.float64) + squeeze * (POWER_GRASP - PRESHAPE),
+                              FINGER_JOINT_RANGES[:, 0], FINGER_JOINT_RANGES[:, 1])
+            grasp = dict(libraries[name].grasp(index), finger_commands=command)
             replays[key] = grasps.replay_grasp(environments[name], grasp)
         return replays[key]
 
@@ -182,11 +192,12 @@ class Comparison(NamedTuple):
 
 
 def compare(source, checkpoint: str | None, seed: int, val_fraction: float,
-            mlp_max_steps: int, libraries: dict | None = None) -> Comparison:
+            mlp_max_steps: int, libraries: dict | None = None, squeeze: float = 0.0) -> Comparison:
     """Evaluates the checkpoint (None: the shipped one) and the baselines on ``source``'s tuples.
 
     With ``libraries`` (the grasp libraries ``source``'s tuples were made from, by
-    ``pose_dataset.make_tuples``) each pose is also tested for whether it holds its object.
+    ``pose_dataset.make_tuples``) each pose is also tested for whether it holds its object
+    (``hold_rates``, with ``squeeze``).
     """
     train_tuples = train_pose.check_tuples(source("train"))
     test_affordances, test_references, test_targets = train_pose.check_tuples(source("test"))
@@ -219,7 +230,7 @@ def compare(source, checkpoint: str | None, seed: int, val_fraction: float,
     expected = pose_dataset.make_tuples(libraries, "test")[2]
     if len(test_grasps) != len(test_targets) or not np.allclose(expected, test_targets):
         raise ValueError("the test tuples were not made from these grasp libraries")
-    rates = hold_rates(predictions, test_grasps, libraries, seed)
+    rates = hold_rates(predictions, test_grasps, libraries, seed, squeeze)
     return Comparison(prior, test_targets, predictions, errors, mlp_result, test_grasps, rates)
 
 

@@ -10,7 +10,7 @@ import pytest
 from tdrl_suite.agents import environment_loop, flattening, tdrl, variable_utils, workers
 from tdrl_suite.agents.npg import NPGActorFactory, NPGConfig, networks as networks_lib, train
 from tdrl_suite.expert import grasps
-from tdrl_suite.models import PosePrior, prior as prior_lib
+from tdrl_suite.models import PosePrior, prior as prior_lib, prior_inputs
 from tdrl_suite.models.pose_transformer import PoseTransformer, PoseTransformerConfig
 from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES
 
@@ -31,7 +31,7 @@ def conditioner_factory(tmp_path_factory):
     grasp_list = [
         dict(finger_pose=rng.uniform(low, high), finger_commands=rng.uniform(low, high),
              placement=np.zeros(8), affordance=np.zeros(6), object_affordance=np.zeros(6),
-             object_pose=np.zeros(4))
+             object_pose=np.zeros(4), perceived_affordances=np.zeros((5, 6)), scene_seed=0)
         for _ in range(10)
     ]
     library_path = str(directory / "library.npz")
@@ -62,12 +62,8 @@ def test_episode_target_pose_comes_from_perception_and_prior(conditioner_factory
     train_poses = library.finger_poses[library.split == "train"].astype(np.float32)
     for reference in extras["reference_poses"]:
         assert np.any(np.all(reference == train_poses, axis=1))
-    # The grasps lie on the apple: its position is the first observation's
-    # 'object_position' entry, found by the flattening rule (keys in sorted order).
-    spec = worker.environment.observation_spec()
-    start = sum(flattening.flat_observation_size(spec[key]) for key in sorted(spec) if key < "object_position")
-    object_position = trajectory.observations[0, start : start + 3]
-    assert np.all(np.linalg.norm(extras["affordances"][:, :3] - object_position, axis=1) < 0.1)
+    # The grasps lie on the apple, given relative to its perceived cloud's centroid.
+    assert np.all(np.linalg.norm(extras["affordances"][:, :3], axis=1) < 0.06)
     again = worker.run_episode(5)
     np.testing.assert_array_equal(again.extras["target_pose"], pose)
     assert not np.array_equal(worker.run_episode(6).extras["target_pose"], pose)
@@ -90,15 +86,18 @@ def test_shipped_prior_is_fed_the_first_frame_and_its_prediction_is_the_target()
     train_poses = library.finger_poses[library.split == "train"].astype(np.float32)
     references = train_poses[rng.choice(len(train_poses), 4, replace=False)]
     percept = perception.perceive(environment.physics, num_affordances=5, seed=rng)
-    affordances = tdrl.hand_affordances(percept.affordances)[np.arange(5) % len(percept.affordances)]
+    affordances = prior_inputs.prior_affordances(percept, 5)
     np.testing.assert_array_equal(extras["reference_poses"], references)
     np.testing.assert_allclose(extras["affordances"], affordances, atol=1e-6)
     expected = PosePrior.load()(affordances, references)
     np.testing.assert_allclose(extras["target_pose"], expected, rtol=1e-5, atol=1e-6)
     assert np.abs(expected - references.mean(axis=0)).max() > 1e-3
-    # Perception's grasp centres lie on this apple (radius 3.75 cm) as the physics has it.
+    # Perception's grasp centres lie on this apple (radius 3.75 cm) as the physics has it; the
+    # prior gets them relative to the perceived cloud's centroid.
     centre = environment.task.object_position(environment.physics)
-    assert np.all(np.linalg.norm(affordances[:, :3] - centre, axis=1) < 0.06)
+    centroid = percept.points.mean(axis=0)
+    assert np.linalg.norm(centroid - centre) < 0.03
+    assert np.all(np.linalg.norm(affordances[:, :3] + centroid - centre, axis=1) < 0.06)
 
 
 def test_tdrl_iteration_runs_end_to_end(conditioner_factory):
@@ -132,23 +131,13 @@ def test_conditioner_rejects_too_few_training_grasps(conditioner_factory):
         tdrl.PoseConditioner(environment, prior, np.zeros((3, 22)))
 
 
-def test_hand_affordances_turn_perception_frames_into_the_library_convention():
-    from scipy.spatial.transform import Rotation
-
-    rng = np.random.default_rng(0)
-    yaws = rng.uniform(-np.pi, np.pi, 20)
-    # From above (approach (0, 0, -1)): perception's roll is pi; the hand is palm down.
-    perceived = np.stack([rng.uniform(-0.1, 0.1, 20), rng.uniform(0, 0.2, 20), np.full(20, 0.04),
-                          np.full(20, np.pi), np.zeros(20), yaws], axis=1)
-    hand = tdrl.hand_affordances(perceived)
-    np.testing.assert_allclose(hand[:, :3], perceived[:, :3], atol=1e-6)
-    np.testing.assert_allclose(hand[:, 3:5], 0.0, atol=1e-5)
-    assert np.all(np.abs(hand[:, 5]) <= np.pi / 2 + 1e-5)  # The smaller of the two turns.
-    # The hand's finger axis (y) lies along the closing axis (x), the palm normal (z) is up.
-    tilted = np.concatenate([perceived[:, :3], rng.uniform(-0.8, 0.8, (20, 3))], axis=1)
-    rows = np.concatenate([perceived, tilted])
-    for row, out in zip(rows, tdrl.hand_affordances(rows)):
-        grasp = Rotation.from_euler("xyz", row[3:]).as_matrix()
-        palm = Rotation.from_euler("xyz", out[3:]).as_matrix()
-        assert abs(abs(palm[:, 1] @ grasp[:, 0]) - 1.0) < 1e-4
-        np.testing.assert_allclose(palm[:, 2], -grasp[:, 2], atol=1e-4)
+def test_pose_data_paths_name_a_directory_s_library_and_prior_or_fail(tmp_path):
+    assert tdrl.pose_data_paths(None) == {}  # The package's own.
+    with pytest.raises(FileNotFoundError, match="lacks .*grasp_library.npz.*pose_prior.msgpack"):
+        tdrl.pose_data_paths(str(tmp_path))
+    for name in tdrl.POSE_DATA_FILES.values():
+        (tmp_path / name).write_bytes(b"")
+    paths = tdrl.pose_data_paths(str(tmp_path))
+    factory = tdrl.PoseConditionerFactory("apple", **paths)
+    assert factory.library_path == str(tmp_path / "grasp_library.npz")
+    assert factory.prior_path == str(tmp_path / "pose_prior.msgpack")

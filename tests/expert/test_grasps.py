@@ -1,4 +1,5 @@
-"""Grasp library: shipped grasps hold when replayed, files round-trip, synthesis is seeded."""
+"""Grasp library: shipped grasps hold when replayed, carry their scene's prior inputs, files
+round-trip, synthesis is seeded."""
 
 import numpy as np
 import pytest
@@ -9,27 +10,50 @@ from tdrl_suite.tasks import joints
 
 
 @pytest.mark.parametrize("object_name", tasks.OBJECT_NAMES)
-def test_shipped_library_has_ten_grasps_split_8_2(object_name):
+def test_shipped_library_has_a_hundred_grasps_split_80_20(object_name):
     library = grasps.load_library(object_name)
+    n = grasps.GRASPS_PER_OBJECT
     assert library.joint_names == joints.FINGER_JOINTS
-    assert library.finger_poses.shape == (10, 22) and library.finger_commands.shape == (10, 22)
-    assert library.affordances.shape == (10, 6) and library.placements.shape == (10, 8)
-    assert sorted(library.split) == ["test"] * 2 + ["train"] * 8
+    assert library.finger_poses.shape == (n, 22) and library.finger_commands.shape == (n, 22)
+    assert library.affordances.shape == (n, 6) and library.placements.shape == (n, 8)
+    assert library.perceived_affordances.shape == (n, grasps.NUM_PERCEIVED, 6)
+    assert sorted(library.split) == ["test"] * 20 + ["train"] * 80
     low, high = joints.FINGER_JOINT_RANGES.T
     assert np.all(library.finger_poses >= low - 0.05) and np.all(library.finger_poses <= high + 0.05)
-    # Ten distinct grasps, not one grasp copied.
-    assert len(np.unique(library.finger_poses.round(3), axis=0)) == 10
+    # One scene per grasp, spread over the task's reset range.
+    assert len(np.unique(library.scene_seeds)) == n
+    assert np.ptp(library.object_poses[:, 0]) > 0.15 and np.ptp(library.object_poses[:, 1]) > 0.2
+
+
+@pytest.mark.parametrize("object_name", ["banana", "light_bulb"])
+def test_a_grasp_s_prior_inputs_are_what_the_conditioner_perceives_in_its_scene(object_name):
+    from tdrl_suite import perception
+    from tdrl_suite.models import prior_inputs
+
+    library = grasps.load_library(object_name)
+    env = tasks.load(f"relocate_{object_name}", seed=0)
+    for index in (0, 17):
+        seed = int(library.scene_seeds[index])
+        env.random_state.seed(seed)
+        env.reset()
+        position = env.physics.bind(env.task.prop.body).xpos
+        np.testing.assert_allclose(position, library.object_poses[index, :3], atol=1e-9)
+        percept = perception.perceive(env.physics, num_affordances=grasps.NUM_PERCEIVED,
+                                      seed=np.random.default_rng([seed, 1]))
+        np.testing.assert_allclose(library.perceived_affordances[index],
+                                   prior_inputs.prior_affordances(percept, grasps.NUM_PERCEIVED), atol=1e-6)
 
 
 @pytest.mark.parametrize("object_name", tasks.OBJECT_NAMES)
-def test_every_shipped_grasp_holds_through_the_shake_test(object_name):
+def test_shipped_grasps_hold_through_the_shake_test(object_name):
     library = grasps.load_library(object_name)
     env = tasks.load(f"relocate_{object_name}", seed=0)
-    holds = np.array([grasps.replay_grasp(env, library.grasp(i)) for i in range(len(library.split))])
+    sample = range(0, len(library.split), 10)  # Every tenth: all 100 take a minute per object.
+    holds = np.array([grasps.replay_grasp(env, library.grasp(i)) for i in sample])
     assert holds.all(), f"grasps {np.flatnonzero(~holds)} of {object_name} drop the object"
     # The fingers do the holding: left in the pre-shape, the object falls.
     open_holds = np.array([grasps.replay_grasp(env, dict(library.grasp(i), finger_commands=placement.PRESHAPE))
-                           for i in range(len(library.split))])
+                           for i in sample])
     assert not open_holds.any(), f"grasps {np.flatnonzero(open_holds)} hold with an open hand"
 
 
@@ -41,7 +65,8 @@ def test_library_round_trips(tmp_path):
     for name, library in libraries.items():
         loaded = grasps.load_library(name, path)
         for field in ("finger_poses", "finger_commands", "placements", "affordances",
-                      "object_affordances", "object_poses", "split"):
+                      "object_affordances", "object_poses", "perceived_affordances", "scene_seeds",
+                      "split"):
             np.testing.assert_array_equal(getattr(loaded, field), getattr(library, field))
     with pytest.raises(ValueError, match="no grasps of 'bottle'"):
         grasps.load_library("bottle", path)
@@ -51,8 +76,8 @@ def test_bad_inputs_raise_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="valid objects: apple"):
         grasps.load_library("teapot")
     path = tmp_path / "old.npz"
-    np.savez(path, schema_version=np.array(0))
-    with pytest.raises(ValueError, match="schema 0"):
+    np.savez(path, schema_version=np.array(1))
+    with pytest.raises(ValueError, match="schema 1, this code reads 2"):
         grasps.load_library("apple", path)
 
 
@@ -64,14 +89,3 @@ def test_synthesis_is_deterministic_and_keeps_holding_grasps():
         np.testing.assert_array_equal(a["finger_pose"], b["finger_pose"])
     env = tasks.load("relocate_apple", seed=1)
     assert all(grasps.replay_grasp(env, g) for g in first)
-
-
-def test_select_diverse_is_seeded_and_picks_distinct_grasps():
-    library = grasps.load_library("banana")
-    pool = [library.grasp(i) | {"object_affordance": library.object_affordances[i]} for i in range(10)]
-    chosen = grasps.select_diverse(pool, 4, seed=3)
-    assert [id(g) for g in chosen] == [id(g) for g in grasps.select_diverse(pool, 4, seed=3)]
-    assert len({id(g) for g in chosen}) == 4
-    with pytest.raises(ValueError, match="need 11"):
-        grasps.select_diverse(pool, 11, seed=0)
-

@@ -20,6 +20,8 @@ def test_a_shipped_policy_evaluates_as_its_workdir_does(tiny_run, tmp_path):
     with open(os.path.join(policies, TINY_TASK, shipped.PROVENANCE_FILE)) as f:
         provenance = json.load(f)
     assert provenance["iteration"] == 2 and provenance["trained_at_commit"] == "abc1234"
+    # NPG has no pose conditioner, so no grasp library or prior travels with its policy.
+    assert not os.path.exists(os.path.join(policies, TINY_TASK, "pose_prior.msgpack"))
 
     from_workdir = run_experiment.evaluate_workdir(workdir, episodes=3, seed=1)
     output = str(tmp_path / "shipped_eval")

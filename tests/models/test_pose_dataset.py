@@ -36,23 +36,26 @@ def test_deterministic_from_the_seed(libraries):
     assert not np.array_equal(first[2], other[2])
 
 
-def test_targets_match_the_first_affordance_and_splits_use_disjoint_grasps(libraries):
-    pose_of_affordance = {}
-    train_poses, test_poses = set(), set()
-    for library in libraries.values():
-        for affordance, pose, split in zip(library.affordances, library.finger_poses, library.split):
-            pose_of_affordance[tuple(np.float32(affordance).round(5))] = tuple(np.float32(pose).round(5))
-            (train_poses if split == "train" else test_poses).add(tuple(np.float32(pose).round(5)))
-    assert not train_poses & test_poses
-    for split, target_set in (("train", train_poses), ("test", test_poses)):
+def test_tuples_carry_the_target_scene_s_perceived_affordances_and_splits_use_disjoint_grasps(libraries):
+    for split in pose_dataset.SPLITS:
         affordances, references, targets = pose_dataset.make_tuples(libraries, split)
-        assert _rows(targets) <= target_set
-        assert _rows(references.reshape(-1, 22)) <= train_poses
-        for row in range(0, len(targets), 97):
-            keys = [tuple(a) for a in affordances[row].round(5)]
-            assert pose_of_affordance[keys[0]] == tuple(targets[row].round(5))
-            assert [pose_of_affordance[k] for k in keys[1:]] == [tuple(r) for r in references[row].round(5)]
-            assert len(set(keys)) == 5
+        grasp_ids = pose_dataset.target_grasps(libraries, split)
+        assert len(grasp_ids) == len(targets)
+        used = {}
+        for row, (name, index) in enumerate(grasp_ids):
+            library = libraries[name]
+            assert library.split[index] == split
+            used.setdefault(name, set()).add(index)
+            np.testing.assert_array_equal(affordances[row], library.perceived_affordances[index])
+            np.testing.assert_array_equal(targets[row], np.float32(library.finger_poses[index]))
+            train_poses = _rows(library.finger_poses[library.split == "train"])
+            assert _rows(references[row]) <= train_poses
+        for name, rows in pose_dataset._rows(libraries, split, pose_dataset.DEFAULT_SEED).items():
+            assert all(len(set(row)) == 5 for row in rows.tolist())  # Target and references distinct.
+            assert len({tuple(row) for row in rows.tolist()}) == len(rows)
+        if split == "test":  # Every held-out grasp is a target.
+            for name, ids in used.items():
+                assert ids == set(np.flatnonzero(libraries[name].split == "test"))
 
 
 def test_unknown_split_raises():

@@ -16,8 +16,9 @@ def test_inside_fractions_count_each_dimension_and_all_six():
 def test_training_box_holds_the_training_grasps_and_run_time_affordances_are_the_conditioner_s():
     libraries = pose_dataset.load_libraries()
     box = bench_perception.training_box("apple", libraries)
-    train = libraries["apple"].affordances[libraries["apple"].split == "train"]
-    assert bench_perception.inside_fractions(train, box)[-1] >= 0.75  # 1-99 % of 8 grasps.
+    apple = libraries["apple"]
+    train = apple.perceived_affordances[apple.split == "train"].reshape(-1, 6)
+    assert bench_perception.inside_fractions(train, box)[-1] >= 0.9  # Within 1-99 % in each.
     perceived = bench_perception.run_time_affordances("relocate_apple", episodes=2)
     assert perceived.shape == (10, 6) and np.isfinite(perceived).all()
     # The conditioner's convention: a grasp from above has |yaw| <= pi / 2.

@@ -45,7 +45,7 @@ class NPGBuilder:
         learner = learning.NPGLearner(
             networks,
             seed=seed,
-            update_config=update_config(c),
+            update_config=update_config(c, networks.action_size),
             max_kl_factor=c.max_kl_factor,
             demonstrations=demonstrations,
             demo_weight_initial=c.demo_weight_initial,
@@ -77,11 +77,18 @@ class NPGBuilder:
         )
 
 
-def update_config(config: NPGConfig) -> learning.UpdateConfig:
-    """The update's hyper-parameters out of the agent's config (the horizon is the batch's)."""
+def update_config(config: NPGConfig, action_size: int) -> learning.UpdateConfig:
+    """The update's hyper-parameters out of the agent's config (the horizon is the batch's).
+
+    With ``kl_per_action_dimension`` the step size and damping, given per action dimension,
+    become the update's totals (times ``action_size``); the rejection limit follows the step.
+    """
     fields = {f.name for f in dataclasses.fields(learning.UpdateConfig)} - {"horizon"}
-    return learning.UpdateConfig(horizon=config.max_episode_steps,
-                                 **{name: getattr(config, name) for name in fields})
+    values = {name: getattr(config, name) for name in fields}
+    if config.kl_per_action_dimension:
+        values["normalized_step_size"] *= action_size
+        values["fvp_damping"] *= action_size
+    return learning.UpdateConfig(horizon=config.max_episode_steps, **values)
 
 
 def policy_sizes(environment, conditioner_factory: Callable | None = None) -> tuple[int, int]:

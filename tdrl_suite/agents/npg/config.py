@@ -24,6 +24,10 @@ class NPGConfig:
       cg_iterations: conjugate-gradient iterations.
       cg_residual_tolerance: CG stops early below this squared residual.
       max_kl_factor: an update whose KL exceeds max_kl_factor * delta is rejected.
+      kl_per_action_dimension: delta, fvp_damping and the rejection limit count the KL per
+        action dimension, its mean over the action's dimensions (sb3-contrib's TRPO measures
+        it so), instead of its sum over them: the step's total KL, and the damping, then
+        grow with the action size (multiplied by it).
       line_search_steps: 0 takes or rejects the whole step (mjrl's NPG); n > 0 tries up to n
         step sizes, shrinking by line_search_shrink, and takes the first whose KL is within
         max_kl_factor * delta and whose sampled surrogate improves (TRPO's line search).
@@ -73,6 +77,7 @@ class NPGConfig:
     cg_iterations: int = 10
     cg_residual_tolerance: float = 1e-10
     max_kl_factor: float = 5.0
+    kl_per_action_dimension: bool = False
     line_search_steps: int = 0
     line_search_shrink: float = 0.8
     value_learning_rate: float = 1e-3
@@ -151,15 +156,20 @@ RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
 # NPG on dm_control suite tasks at budgets of some 1e5 environment steps: TRPO-sized
 # batches (two 1000-step episodes, so ~150 updates in 300 k steps where mjrl's 200-episode
 # batches would make one), gamma 0.99 and lambda 0.95 for the suite's dense rewards, ten
-# passes of the value fit over each small batch, and TRPO's Fisher damping of 0.1: from
-# 2,000 samples the Fisher's small eigenvalues are noise, and mjrl's 1e-4 lets them steer
-# the step. The damped step needs delta 0.03 for a KL of ~0.01 per update, as TRPO's. The
-# value function fits TRPO's lambda-returns: from two episodes, Monte-Carlo returns leave
-# the baseline too noisy to follow the policy (cartpole-swingup and cheetah-run learn
+# passes of the value fit over each small batch, and sb3-contrib TRPO's step: its KL limit
+# of 0.01 (delta 0.02), Fisher damping of 0.1 and 15 CG iterations, with the KL counted per
+# action dimension as it counts it (its Gaussian KL is the mean over the action's
+# dimensions), so a six-dimensional task steps six times as far in total KL as a
+# one-dimensional one. Counted in total (delta 0.03), the policy std hardly shrank on the
+# six-dimensional tasks and NPG learned at about half TRPO's rate. From 2,000 samples the
+# Fisher's small eigenvalues are noise, and mjrl's damping of 1e-4 lets them steer the step.
+# The value function fits TRPO's lambda-returns: from two episodes, Monte-Carlo returns
+# leave the baseline too noisy to follow the policy (cartpole-swingup and cheetah-run learn
 # markedly faster on lambda-returns).
 # bench/README.md ('Learning') has the runs against sb3-contrib's TRPO behind each value.
-DMC_NPG = NPGConfig(normalized_step_size=0.03, fvp_damping=0.1, discount=0.99, gae_lambda=0.95,
-                    value_epochs=10, value_batch_size=128, value_targets="lambda_return")
+DMC_NPG = NPGConfig(normalized_step_size=0.02, fvp_damping=0.1, kl_per_action_dimension=True,
+                    cg_iterations=15, discount=0.99, gae_lambda=0.95, value_epochs=10,
+                    value_batch_size=128, value_targets="lambda_return")
 DMC_RECIPES = {"npg": DMC_NPG}
 
 

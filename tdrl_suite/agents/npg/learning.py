@@ -262,6 +262,12 @@ def make_update(
             targets = lambda_returns(raw_advantages, values, mask)
         else:  # mjrl's: Monte-Carlo rewards-to-go.
             targets = discounted_returns(rewards, mask, c.discount)
+        # sb3's explained variance: of the value targets, by the values the advantages used.
+        target_mean = jnp.sum(mask * targets) / total
+        target_variance = jnp.sum(mask * (targets - target_mean) ** 2) / total
+        residual = mask * (targets - values[:, :-1])
+        residual_variance = jnp.sum(mask * (residual - jnp.sum(residual) / total) ** 2) / total
+        explained_variance = 1.0 - residual_variance / jnp.maximum(target_variance, 1e-12)
         value_params = state.value_params
         if c.scale_value_targets:
             value_params = rescale_value_output(value_params, targets, mask)
@@ -275,7 +281,8 @@ def make_update(
         )
         new_state = LearnerState(policy_params, value_params, value_opt_state, key)
         log_std = policy_params["params"]["log_std"]
-        metrics = {**policy_metrics, **value_metrics, "log_std_mean": jnp.mean(log_std)}
+        metrics = {**policy_metrics, **value_metrics, "log_std_mean": jnp.mean(log_std),
+                   "value_explained_variance": explained_variance}
         return new_state, metrics
 
     return update

@@ -40,6 +40,23 @@ def test_update_kl_matches_quadratic_model():
     assert metrics["value_loss_after"] < metrics["value_loss_before"]
 
 
+def test_kl_per_action_dimension_steps_the_action_size_times_as_far_in_total_kl():
+    """sb3-contrib's TRPO counts the Gaussian KL per action dimension; with the option, delta
+    and the damping are per dimension too, so on a 2-D action the total KL doubles."""
+    total = _learner(normalized_step_size=0.02, fvp_damping=0.0)
+    per_dimension = _learner(normalized_step_size=0.02, fvp_damping=0.0, kl_per_action_dimension=True)
+    kls = [learner.step(random_batch(learner, np.random.default_rng(0)))["quadratic_kl"]
+           for learner in (total, per_dimension)]
+    np.testing.assert_allclose(kls, [0.01, 0.02], rtol=1e-2)
+    # The damping scales with the step: delta 0.02 and damping 0.1 per dimension are delta 0.04
+    # and damping 0.2 in total.
+    from tdrl_suite.agents.npg import builder
+    update = builder.update_config(NPGConfig(normalized_step_size=0.02, fvp_damping=0.1,
+                                             kl_per_action_dimension=True), action_size=2)
+    assert (update.normalized_step_size, update.fvp_damping) == (0.04, 0.2)
+    assert builder.update_config(NPGConfig(), action_size=2).normalized_step_size == NPGConfig().normalized_step_size
+
+
 def test_exploding_update_is_rejected_and_params_unchanged(caplog):
     learner = _learner(max_kl_factor=1e-3)
     before = ravel_pytree(learner.get_variables(["policy"])[0])[0]
