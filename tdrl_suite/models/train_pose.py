@@ -6,13 +6,11 @@ validation error under 5% of that joint's range, or the step budget. We measure 
 error as its RMSE, so the criterion is RMSE_j < 0.05 · (high_j − low_j) for all 22 joints.
 Deterministic from ``TrainConfig.seed`` (initialisation, minibatch order, noise).
 
-Training affordances get Gaussian noise (``TrainConfig.affordance_noise``). With 8 grasps
-per object the noiseless model memorises each grasp's exact affordance: it meets the
-validation criterion (validation targets are the same training grasps) and then errs more
-on held-out grasps than the model trained with the noise (the figures, and the mean
-reference pose's: results/README.md, 'Pose transformer'). With the noise the validation
-criterion is out of reach, so training spends the 4,000-step budget (its wall time:
-bench/README.md, 'Pose transformer').
+Training affordances get Gaussian noise (``TrainConfig.affordance_noise``): a library of
+some tens of training grasps per object is small, the noiseless model fits each grasp's
+exact affordances, and it errs more on held-out grasps than the model trained with the noise
+(bench/README.md, 'Pose transformer'). With the noise the validation criterion is out of
+reach, so training spends the 4,000-step budget.
 
 Tuples are ``(affordances (n, M, 6), reference_poses (n, N−1, 22), target_poses (n, 22))`` as
 returned by ``pose_dataset.load_tuples``; the caller passes them in, so any source plugs in.

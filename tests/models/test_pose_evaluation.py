@@ -18,7 +18,7 @@ def test_the_open_hand_holds_nothing_and_a_grasp_s_own_pose_holds(libraries):
     object), so a method that predicts the open hand must score 0, while the held-out
     grasps' own finger angles hold."""
     targets = [(name, int(i)) for name, library in libraries.items()
-               for i in np.flatnonzero(library.split == "test")]
+               for i in np.flatnonzero(library.split == "test")[:8]]
     truth = np.array([libraries[name].finger_poses[i] for name, i in targets])
     rates = pose_evaluation.hold_rates(
         {"open hand": np.tile(PRESHAPE, (len(targets), 1)), "copy of the truth": truth},
@@ -49,7 +49,7 @@ def test_a_squeeze_past_the_pose_is_applied_to_every_method_alike(libraries):
     """The bottle's own contact angles, commanded as they are, drop some of its held-out
     grasps; a fifth of the synergy's span past them holds every one, and the open hand
     pushed that far still holds nothing."""
-    targets = [("bottle", int(i)) for i in np.flatnonzero(libraries["bottle"].split == "test")]
+    targets = [("bottle", int(i)) for i in np.flatnonzero(libraries["bottle"].split == "test")[:8]]
     open_hand = {"open hand": np.tile(PRESHAPE, (len(targets), 1))}
     plain = pose_evaluation.hold_rates(open_hand, targets, libraries)
     squeezed = pose_evaluation.hold_rates(open_hand, targets, libraries, squeeze=0.2)

@@ -157,10 +157,10 @@ RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
 # batches (two 1000-step episodes, so ~150 updates in 300 k steps where mjrl's 200-episode
 # batches would make one), gamma 0.99 and lambda 0.95 for the suite's dense rewards, ten
 # passes of the value fit over each small batch, and sb3-contrib TRPO's step: its KL limit
-# of 0.01 (delta 0.02), Fisher damping of 0.1 and 15 CG iterations, with the KL counted per
-# action dimension as it counts it (its Gaussian KL is the mean over the action's
-# dimensions), so a six-dimensional task steps six times as far in total KL as a
-# one-dimensional one. Counted in total (delta 0.03), the policy std hardly shrank on the
+# of 0.01 (delta 0.02) and Fisher damping of 0.1, with the KL counted per action dimension
+# as it counts it (its Gaussian KL is the mean over the action's dimensions), so a
+# six-dimensional task steps six times as far in total KL as a one-dimensional one. Ten CG
+# iterations, not TRPO's 15: with 15, cheetah-run learned less over three seeds. Counted in total (delta 0.03), the policy std hardly shrank on the
 # six-dimensional tasks and NPG learned at about half TRPO's rate. From 2,000 samples the
 # Fisher's small eigenvalues are noise, and mjrl's damping of 1e-4 lets them steer the step.
 # The value function fits TRPO's lambda-returns: from two episodes, Monte-Carlo returns
@@ -168,8 +168,8 @@ RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
 # markedly faster on lambda-returns).
 # bench/README.md ('Learning') has the runs against sb3-contrib's TRPO behind each value.
 DMC_NPG = NPGConfig(normalized_step_size=0.02, fvp_damping=0.1, kl_per_action_dimension=True,
-                    cg_iterations=15, discount=0.99, gae_lambda=0.95, value_epochs=10,
-                    value_batch_size=128, value_targets="lambda_return")
+                    discount=0.99, gae_lambda=0.95, value_epochs=10, value_batch_size=128,
+                    value_targets="lambda_return")
 DMC_RECIPES = {"npg": DMC_NPG}
 
 
