@@ -12,7 +12,8 @@ setuptools.setup(
     python_requires=">=3.11,<3.13",
     packages=setuptools.find_packages(include=["tdrl_suite*", "launch*", "bench*"]),
     package_data={"tdrl_suite": ["data/*.npz", "data/*.msgpack", "data/*.json",
-                               "data/policies/*/*.msgpack", "data/policies/*/*.json"]},
+                               "data/policies/*/*.msgpack", "data/policies/*/*.json",
+                               "data/policies/*/*.npz"]},
     install_requires=[
         # dm_control pins its MuJoCo; 1.0.52 is the first release that works with
         # mujoco 4.0.1 (1.0.50 breaks against mujoco 4.0.0).
