@@ -6,8 +6,9 @@ parameters, input standardisation included, as ``flax.serialization.to_bytes`` w
 them), ``provenance.json`` (the run, its iteration, the commit that trained it and
 its held-out evaluation) and, for the agents with a pose conditioner, the grasp library
 and pose prior it was trained with (``tdrl.POSE_DATA_FILES``): the policy observes the
-prior's pose, so it acts with the same data when the package's are regenerated. ``launch.ship`` writes one from a workdir; ``launch.evaluate
---shipped=<task>`` evaluates it on the run's own held-out episodes.
+prior's pose, so it acts with the same data when the package's are regenerated.
+``launch.ship`` writes one from a workdir; ``launch.evaluate --shipped=<task>`` evaluates it
+on the run's own held-out episodes.
 """
 
 import json

@@ -36,7 +36,8 @@ APPROACH_STEPS, DESCEND_STEPS, SETTLE_STEPS, CLOSE_STEPS, CARRY_STEPS = 35, 20, 
 MAX_WAIT, ARRIVED = 15, 0.01
 HOVER_HEIGHT = 0.12  # Height above the grasp point at the end of the approach (m).
 REACHED = 0.005  # IK position error (m) below which a grasp point counts as reachable.
-# Demo-only overrides of `placement.TOP_GRASPS` (the library's own grasps stay as they are):
+# The expert's overrides of `placement.TOP_GRASPS` (grasp synthesis takes the expert's
+# plan, so the grasp library has them too):
 # candidates in order of preference, each yaw offset taken as it is (not modulo pi: the
 # object's two ends differ); the first the arm reaches at exactly that hand yaw wins.
 # Hammer: the handle diagonal across the palm, at whichever of the four diagonals the
