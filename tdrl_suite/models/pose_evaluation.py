@@ -120,7 +120,7 @@ def summary(comparison: "Comparison") -> dict:
     worst = {JSON_NAMES[name]: 100 * float(np.max(e["range_error"])) for name, e in c.errors.items()}
     worst["ground_truth"] = 0.0
     grasps_per_object = {}
-    for name, index in c.test_grasps:
+    for name, index in c.test_grasps or ():  # None: compared without the hold test.
         grasps_per_object.setdefault(name, set()).add(index)
     return {"hold_rate": {JSON_NAMES[m]: rates for m, rates in (c.hold_rates or {}).items()},
             "worst_joint_rmse_pct": worst,
