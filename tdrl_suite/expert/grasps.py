@@ -22,7 +22,6 @@ so a top grasp is (x, y, z, 0, 0, yaw) with yaw the hand's rotation about world 
 import dataclasses
 import importlib.resources
 
-import mujoco
 import numpy as np
 
 from tdrl_suite import atomic
@@ -76,28 +75,12 @@ class _Contacts:
         return touching
 
 
-def _object_quaternion(prop_spec, yaw):
-    """The prop's orientation at rest turned by `yaw` about world z, as the task's reset has it."""
-    quaternion = np.empty(4)
-    mujoco.mju_mulQuat(quaternion, np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]),
-                       np.array(prop_spec.rest_quaternion, float))
-    return quaternion
-
-
-def _object_yaw(physics, prop) -> float:
-    """The yaw about world z that turns the prop's rest orientation into its current one."""
-    quaternion, rest_inverse = np.empty(4), np.empty(4)
-    mujoco.mju_negQuat(rest_inverse, np.array(prop.spec.rest_quaternion, float))
-    mujoco.mju_mulQuat(quaternion, physics.bind(prop.body).xquat, rest_inverse)
-    return float(2 * np.arctan2(quaternion[3], quaternion[0]))
-
-
 def _place(env, object_position, object_yaw, placement):
     """Resets `env`, puts the object at rest at the pose and the hand at `placement`."""
     env.reset()
     physics, task = env.physics, env.task
     task.prop.set_pose(physics, position=object_position,
-                       quaternion=_object_quaternion(task.prop.spec, object_yaw))
+                       quaternion=task.prop.spec.resting_quaternion(object_yaw))
     task.prop.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
     hand = physics.bind(task.hand.joints)
     hand.qpos = np.r_[placement, PRESHAPE]
@@ -207,7 +190,7 @@ def synthesize(object_name: str, num_attempts: int, seed: int, enough: int | Non
             continue
         perceived = prior_inputs.prior_affordances(percept, NUM_PERCEIVED)
         object_position = physics.bind(task.prop.body).xpos.copy()
-        object_yaw = _object_yaw(physics, task.prop)
+        object_yaw = task.prop.spec.resting_yaw(physics.bind(task.prop.body).xquat)
         com = task.object_position(physics)  # The centre of mass, not the body frame.
         plan = demos.plan_grasp(physics, task, ik)
         placement = ik.solve(plan.grasp_point, plan.yaw)

@@ -10,6 +10,7 @@ hammer, bottle) lie on their side with the long axis along the prop's local x.
 
 import dataclasses
 
+import mujoco
 import numpy as np
 from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
@@ -38,6 +39,20 @@ class PropSpec:
     rest_height: float
     long_axis: tuple | None = None
     rest_quaternion: tuple = (1.0, 0.0, 0.0, 0.0)
+
+    def resting_quaternion(self, yaw: float) -> np.ndarray:
+        """The rest orientation turned by ``yaw`` about world z (how a reset places the prop)."""
+        quaternion = np.empty(4)
+        mujoco.mju_mulQuat(quaternion, np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]),
+                           np.array(self.rest_quaternion, float))
+        return quaternion
+
+    def resting_yaw(self, quaternion) -> float:
+        """The yaw that ``resting_quaternion`` turns the rest orientation by to reach ``quaternion``."""
+        turn, rest_inverse = np.empty(4), np.empty(4)
+        mujoco.mju_negQuat(rest_inverse, np.array(self.rest_quaternion, float))
+        mujoco.mju_mulQuat(turn, np.asarray(quaternion, float), rest_inverse)
+        return float(2 * np.arctan2(turn[3], turn[0]))
 
 
 def _banana_geoms():

@@ -5,7 +5,6 @@ Episode layout as DAPG's relocate: control every 0.01 s (5 physics steps of
 the table with a random yaw; target x, y ~ U(-0.2, 0.2), z ~ U(0.15, 0.35).
 """
 
-import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
@@ -181,11 +180,8 @@ class Relocate(composer.Task):
         physics.data.qvel[self._hand_dofs] = 0.0
         xy = [random_state.uniform(*OBJECT_X_RANGE), random_state.uniform(*OBJECT_Y_RANGE)]
         yaw = random_state.uniform(-np.pi, np.pi)
-        quaternion = np.empty(4)
-        mujoco.mju_mulQuat(quaternion, np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]),
-                           np.array(self._prop.spec.rest_quaternion))
         self._prop.set_pose(physics, position=[*xy, self._prop.spec.rest_height],
-                            quaternion=quaternion)
+                            quaternion=self._prop.spec.resting_quaternion(yaw))
         self._prop.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
         target = [random_state.uniform(*TARGET_X_RANGE), random_state.uniform(*TARGET_Y_RANGE),
                   random_state.uniform(*TARGET_Z_RANGE)]

@@ -159,10 +159,11 @@ RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
 # passes of the value fit over each small batch, and sb3-contrib TRPO's step: its KL limit
 # of 0.01 (delta 0.02) and Fisher damping of 0.1, with the KL counted per action dimension
 # as it counts it (its Gaussian KL is the mean over the action's dimensions), so a
-# six-dimensional task steps six times as far in total KL as a one-dimensional one. Ten CG
-# iterations, not TRPO's 15: with 15, cheetah-run learned less over three seeds. Counted in total (delta 0.03), the policy std hardly shrank on the
-# six-dimensional tasks and NPG learned at about half TRPO's rate. From 2,000 samples the
-# Fisher's small eigenvalues are noise, and mjrl's damping of 1e-4 lets them steer the step.
+# six-dimensional task steps six times as far in total KL as a one-dimensional one; counted
+# in total (delta 0.03), the policy std hardly shrank on the six-dimensional tasks and NPG
+# learned at about half TRPO's rate. Ten CG iterations, not TRPO's 15: with 15, cheetah-run
+# learned less over three seeds. From 2,000 samples the Fisher's small eigenvalues are
+# noise, and mjrl's damping of 1e-4 lets them steer the step.
 # The value function fits TRPO's lambda-returns: from two episodes, Monte-Carlo returns
 # leave the baseline too noisy to follow the policy (cartpole-swingup and cheetah-run learn
 # markedly faster on lambda-returns).

@@ -92,6 +92,13 @@ def rescale_value_output(value_params, targets, weights):
     return {**value_params, "params": {**params, "value": head, "return_scale": new}}
 
 
+def _masked_moments(x, mask):
+    """Mean and variance of ``x`` over the steps where ``mask`` is 1."""
+    total = jnp.sum(mask)
+    mean = jnp.sum(mask * x) / total
+    return mean, jnp.sum(mask * (x - mean) ** 2) / total
+
+
 def make_update(
     networks: networks_lib.NPGNetworks,
     value_optimizer: optax.GradientTransformation,
@@ -241,10 +248,8 @@ def make_update(
         raw_advantages = generalized_advantages(
             rewards, values, mask, terminated, c.discount, c.gae_lambda
         )
-        total = jnp.sum(mask)
-        adv_mean = jnp.sum(mask * raw_advantages) / total
-        adv_std = jnp.sqrt(jnp.sum(mask * (raw_advantages - adv_mean) ** 2) / total)
-        advantages = mask * (raw_advantages - adv_mean) / (adv_std + 1e-6)
+        adv_mean, adv_variance = _masked_moments(raw_advantages, mask)
+        advantages = mask * (raw_advantages - adv_mean) / (jnp.sqrt(adv_variance) + 1e-6)
 
         num_obs = observations.shape[-1]
         flat_weights = mask.reshape(-1)
@@ -263,10 +268,8 @@ def make_update(
         else:  # mjrl's: Monte-Carlo rewards-to-go.
             targets = discounted_returns(rewards, mask, c.discount)
         # sb3's explained variance: of the value targets, by the values the advantages used.
-        target_mean = jnp.sum(mask * targets) / total
-        target_variance = jnp.sum(mask * (targets - target_mean) ** 2) / total
-        residual = mask * (targets - values[:, :-1])
-        residual_variance = jnp.sum(mask * (residual - jnp.sum(residual) / total) ** 2) / total
+        target_variance = _masked_moments(targets, mask)[1]
+        residual_variance = _masked_moments(targets - values[:, :-1], mask)[1]
         explained_variance = 1.0 - residual_variance / jnp.maximum(target_variance, 1e-12)
         value_params = state.value_params
         if c.scale_value_targets:
