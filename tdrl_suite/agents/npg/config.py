@@ -42,6 +42,12 @@ class NPGConfig:
       scale_value_targets: before each value fit, the value MLP's output layer is
         re-expressed in units of the batch's return RMS, predictions unchanged (False:
         raw returns, as mjrl).
+      normalize_observations: before each update, the policy's input standardisation is set
+        to the running mean and std of every on-policy observation so far (its first layer
+        re-expressed so that the policy's outputs do not change), and the value function
+        reads observations standardised alike (Brax's normalize_observations); with
+        behaviour cloning it replaces the demonstrations' standardisation at the first
+        update (False: fixed policy inputs, raw value inputs).
       num_demonstrations: scripted demonstration episodes recorded for DAPG (0: none;
         hand_dapg: 25).
       demonstration_noise: DART: standard deviation of the Gaussian noise on the actions
@@ -86,6 +92,7 @@ class NPGConfig:
     observation_clip: float = 10.0
     scale_value_targets: bool = True
     value_targets: str = "monte_carlo"
+    normalize_observations: bool = False
     num_demonstrations: int = 0
     demonstration_noise: float = 0.0
     observe_expert_plan: bool = False

@@ -48,10 +48,19 @@ from tdrl_suite.agents.npg.natural_gradient import (
 # ----------------------------------------------------------------------------
 
 
+class ObservationStatistics(NamedTuple):
+    """Running count, mean and (population) variance of the on-policy observations."""
+
+    count: jax.Array
+    mean: jax.Array
+    variance: jax.Array
+
+
 class LearnerState(NamedTuple):
     policy_params: dict
     value_params: dict
     value_opt_state: optax.OptState
+    observation_statistics: ObservationStatistics
     key: jax.Array
 
 
@@ -78,6 +87,7 @@ class UpdateConfig:
     observation_clip: float
     scale_value_targets: bool
     value_targets: str
+    normalize_observations: bool
 
 
 def rescale_value_output(value_params, targets, weights):
@@ -90,6 +100,46 @@ def rescale_value_output(value_params, targets, weights):
     new = jnp.where(rms > 1e-8, rms, old)
     head = jax.tree.map(lambda x: x * (old / new), params["value"])
     return {**value_params, "params": {**params, "value": head, "return_scale": new}}
+
+
+# The smallest std the running input standardisation divides by, in the observation's own
+# units: a dimension that has stayed constant so far must not turn a later change into a
+# huge input.
+OBSERVATION_STD_FLOOR = 1e-2
+
+
+def merge_observation_statistics(statistics: ObservationStatistics, observations, weights):
+    """``statistics`` updated with the rows of ``observations`` (N, D) where ``weights`` is 1
+    (Chan et al.'s pairwise merge of counts, means and variances)."""
+    count = jnp.sum(weights)
+    mean = jnp.sum(weights[:, None] * observations, axis=0) / jnp.maximum(count, 1.0)
+    variance = jnp.sum(weights[:, None] * (observations - mean) ** 2, axis=0) / jnp.maximum(count, 1.0)
+    total = statistics.count + count
+    delta = mean - statistics.mean
+    share = count / jnp.maximum(total, 1.0)
+    return ObservationStatistics(
+        count=total,
+        mean=statistics.mean + delta * share,
+        variance=(statistics.variance * statistics.count + variance * count
+                  + delta**2 * statistics.count * share) / jnp.maximum(total, 1.0),
+    )
+
+
+def _statistics_std(statistics: ObservationStatistics):
+    return jnp.maximum(jnp.sqrt(statistics.variance), OBSERVATION_STD_FLOOR)
+
+
+def restandardize_policy_inputs(policy_params, mean, std):
+    """``policy_params`` with its input standardisation set to ``mean`` / ``std`` and the
+    first layer re-expressed so that every output stays the same: (x - m) / s @ W + b equals
+    (x - m') / s' @ (W s' / s) + b + (m' - m) / s @ W."""
+    params = policy_params["params"]
+    old_mean, old_std = params["input_mean"], params["input_std"]
+    first = params["hidden_0"]
+    kernel = first["kernel"] * (std / old_std)[:, None]
+    bias = first["bias"] + ((mean - old_mean) / old_std) @ first["kernel"]
+    return {**policy_params, "params": {**params, "input_mean": mean, "input_std": std,
+                                        "hidden_0": {"kernel": kernel, "bias": bias}}}
 
 
 def _masked_moments(x, mask):
@@ -243,7 +293,24 @@ def make_update(
         learners that differ only in them share one compilation.
         """
         key, value_key = jax.random.split(state.key)
-        features = networks_lib.value_features(observations, c.horizon, c.observation_clip)
+        num_obs = observations.shape[-1]
+        flat_weights = mask.reshape(-1)
+        flat_observations = observations[:, :-1].reshape(-1, num_obs)
+        statistics, policy_params = state.observation_statistics, state.policy_params
+        if c.normalize_observations:
+            merged = merge_observation_statistics(statistics, flat_observations, flat_weights)
+            policy_params = restandardize_policy_inputs(
+                policy_params, merged.mean, _statistics_std(merged))
+            # The values come from the statistics the value function was fitted with; the
+            # fit moves it to the merged ones, which the next update reads it with.
+            features, fit_features = (
+                networks_lib.value_features((observations - s.mean) / _statistics_std(s),
+                                            c.horizon, c.observation_clip)
+                for s in (statistics, merged))
+            statistics = merged
+        else:
+            features = networks_lib.value_features(observations, c.horizon, c.observation_clip)
+            fit_features = features
         values = value.apply(state.value_params, features)
         raw_advantages = generalized_advantages(
             rewards, values, mask, terminated, c.discount, c.gae_lambda
@@ -251,11 +318,9 @@ def make_update(
         adv_mean, adv_variance = _masked_moments(raw_advantages, mask)
         advantages = mask * (raw_advantages - adv_mean) / (jnp.sqrt(adv_variance) + 1e-6)
 
-        num_obs = observations.shape[-1]
-        flat_weights = mask.reshape(-1)
         policy_params, policy_metrics = policy_step(
-            state.policy_params,
-            observations[:, :-1].reshape(-1, num_obs),
+            policy_params,
+            flat_observations,
             actions.reshape(-1, actions.shape[-1]),
             advantages.reshape(-1),
             flat_weights,
@@ -277,12 +342,12 @@ def make_update(
         value_params, value_opt_state, value_metrics = value_fit(
             value_params,
             state.value_opt_state,
-            features[:, :-1].reshape(-1, features.shape[-1]),
+            fit_features[:, :-1].reshape(-1, fit_features.shape[-1]),
             targets.reshape(-1),
             flat_weights,
             value_key,
         )
-        new_state = LearnerState(policy_params, value_params, value_opt_state, key)
+        new_state = LearnerState(policy_params, value_params, value_opt_state, statistics, key)
         log_std = policy_params["params"]["log_std"]
         metrics = {**policy_metrics, **value_metrics, "log_std_mean": jnp.mean(log_std),
                    "value_explained_variance": explained_variance}
@@ -302,7 +367,11 @@ def _jitted_functions(networks, config: UpdateConfig):
     def init(key):
         init_key, state_key = jax.random.split(key)
         policy_params, value_params = networks_lib.init_params(networks, init_key)
-        return LearnerState(policy_params, value_params, optimizer.init(value_params), state_key)
+        size = networks.observation_size
+        statistics = ObservationStatistics(
+            jnp.zeros(()), jnp.zeros((size,)), jnp.ones((size,)))
+        return LearnerState(policy_params, value_params, optimizer.init(value_params), statistics,
+                            state_key)
 
     update = make_update(networks, optimizer, config)
     return jax.jit(init), jax.jit(update)

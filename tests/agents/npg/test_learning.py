@@ -286,3 +286,72 @@ def test_value_fit_with_scaled_targets_learns_returns_of_hundreds():
         losses[scaled] = metrics["value_loss_after"] / reward_scale**2
     # Measured (loss / reward_scale^2): 7.5 scaled, 97 raw.
     assert losses[True] < 0.2 * losses[False] and losses[True] < 10, losses
+
+
+def test_observation_statistics_merge_equals_the_moments_of_all_rows_seen():
+    from tdrl_suite.agents.npg import learning
+
+    rng = np.random.default_rng(0)
+    chunks = [rng.normal(loc, scale, size=(n, 3)) for loc, scale, n in ((0, 1, 40), (5, 3, 25), (-2, 0.5, 60))]
+    weights = [rng.random(len(chunk)) < 0.7 for chunk in chunks]  # Padding rows must not count.
+    statistics = learning.ObservationStatistics(np.zeros(()), np.zeros(3), np.ones(3))
+    for chunk, weight in zip(chunks, weights):
+        statistics = learning.merge_observation_statistics(statistics, chunk, weight.astype(float))
+    seen = np.concatenate([chunk[weight] for chunk, weight in zip(chunks, weights)])
+    assert statistics.count == len(seen)
+    np.testing.assert_allclose(statistics.mean, seen.mean(axis=0), rtol=1e-5)
+    np.testing.assert_allclose(statistics.variance, seen.var(axis=0), rtol=1e-4)
+
+
+def test_restandardizing_the_policy_inputs_keeps_its_outputs():
+    from tdrl_suite.agents.npg import learning
+
+    learner = _learner()
+    (policy_params,) = learner.get_variables(["policy"])
+    policy = learner._networks.policy  # pylint: disable=protected-access
+    observations = np.random.default_rng(0).normal(3.0, 4.0, size=(50, 4)).astype(np.float32)
+    once = learning.restandardize_policy_inputs(policy_params, np.full(4, 2.0), np.full(4, 5.0))
+    twice = learning.restandardize_policy_inputs(once, np.array([3.0, -1, 0, 1]), np.array([4.0, 0.5, 1, 2]))
+    for params in (once, twice):
+        np.testing.assert_allclose(policy.apply(params, observations)[0],
+                                   policy.apply(policy_params, observations)[0], rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(twice["params"]["input_std"], [4.0, 0.5, 1, 2])
+
+
+def test_normalize_observations_standardizes_the_policy_inputs_before_its_step():
+    """The policy's input standardisation follows the on-policy observations seen so far; the
+    update's KL stays the step's (the re-expression itself moves no output)."""
+    learner = _learner(normalize_observations=True, normalized_step_size=0.05)
+    fixed = _learner(normalized_step_size=0.05)
+    rng = np.random.default_rng(0)
+    batch = random_batch(learner, rng)
+    batch = batch._replace(observations=(batch.observations * 3.0 + 7.0).astype(np.float32))
+    metrics = learner.step(batch)
+    assert metrics["policy_accepted"]
+    np.testing.assert_allclose(metrics["kl"], 0.025, rtol=0.2)
+    (policy_params,) = learner.get_variables(["policy"])
+    valid = batch.observations[:, :-1][batch.mask > 0]
+    np.testing.assert_allclose(policy_params["params"]["input_mean"], valid.mean(axis=0), rtol=1e-4)
+    np.testing.assert_allclose(policy_params["params"]["input_std"], valid.std(axis=0), rtol=1e-3)
+    fixed.step(batch)
+    (fixed_params,) = fixed.get_variables(["policy"])
+    np.testing.assert_array_equal(fixed_params["params"]["input_mean"], np.zeros(4))
+
+
+def test_normalize_observations_lets_the_value_function_read_observations_far_off_zero():
+    """Observations offset by 1000 all clip to the same value features, so the value fit
+    cannot follow a reward that depends on them; standardised, it can (discount 0: the
+    value is the reward itself)."""
+    losses = {}
+    for normalize in (True, False):
+        learner = _learner(normalize_observations=normalize, normalized_step_size=1e-6,
+                           value_epochs=50, discount=0.0, value_targets="lambda_return")
+        rng = np.random.default_rng(0)
+        for _ in range(3):
+            batch = random_batch(learner, rng, version=learner.version)
+            rewards = 3.0 * batch.observations[:, :-1, 0] * batch.mask
+            batch = batch._replace(observations=(batch.observations + 1000.0).astype(np.float32),
+                                   rewards=rewards.astype(np.float32))
+            metrics = learner.step(batch)
+        losses[normalize] = metrics["value_loss_after"]
+    assert losses[True] < 0.2 * losses[False], losses
