@@ -1,6 +1,8 @@
 """The NPG learner (mjrl's NPG in JAX): one jitted update per batch.
 
 An update (Rajeswaran et al. 2017; Kakade 2001):
+  0. optionally, the running observation statistics take in the batch and re-standardise
+     the policy's inputs (outputs unchanged) and the value function's;
   1. GAE advantages from the current value function, whitened;
   2. the vanilla policy gradient g of the importance-weighted surrogate;
   3. x = F^-1 g by conjugate gradient, with Fisher-vector products of the mean
@@ -135,11 +137,12 @@ def restandardize_policy_inputs(policy_params, mean, std):
     (x - m') / s' @ (W s' / s) + b + (m' - m) / s @ W."""
     params = policy_params["params"]
     old_mean, old_std = params["input_mean"], params["input_std"]
-    first = params["hidden_0"]
+    name = "hidden_0" if "hidden_0" in params else "mean"  # The layer that reads the inputs.
+    first = params[name]
     kernel = first["kernel"] * (std / old_std)[:, None]
     bias = first["bias"] + ((mean - old_mean) / old_std) @ first["kernel"]
     return {**policy_params, "params": {**params, "input_mean": mean, "input_std": std,
-                                        "hidden_0": {"kernel": kernel, "bias": bias}}}
+                                        name: {"kernel": kernel, "bias": bias}}}
 
 
 def _masked_moments(x, mask):

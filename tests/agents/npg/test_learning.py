@@ -316,6 +316,13 @@ def test_restandardizing_the_policy_inputs_keeps_its_outputs():
         np.testing.assert_allclose(policy.apply(params, observations)[0],
                                    policy.apply(policy_params, observations)[0], rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(twice["params"]["input_std"], [4.0, 0.5, 1, 2])
+    linear = NPGBuilder(NPGConfig(max_episode_steps=20, policy_hidden_sizes=()))
+    linear_learner = linear.make_learner(linear.make_networks(4, 2), seed=0)
+    (linear_params,) = linear_learner.get_variables(["policy"])
+    moved = learning.restandardize_policy_inputs(linear_params, np.full(4, 2.0), np.full(4, 5.0))
+    np.testing.assert_allclose(linear_learner._networks.policy.apply(moved, observations)[0],  # pylint: disable=protected-access
+                               linear_learner._networks.policy.apply(linear_params, observations)[0],  # pylint: disable=protected-access
+                               rtol=1e-4, atol=1e-5)
 
 
 def test_normalize_observations_standardizes_the_policy_inputs_before_its_step():
