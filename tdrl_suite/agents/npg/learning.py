@@ -110,12 +110,19 @@ def rescale_value_output(value_params, targets, weights):
 OBSERVATION_STD_FLOOR = 1e-2
 
 
+def _masked_moments(x, mask, axis=None):
+    """Mean and variance of ``x`` over the entries where ``mask`` (broadcast to it) is 1,
+    reduced over ``axis`` (None: all)."""
+    total = jnp.maximum(jnp.sum(mask), 1.0)
+    mean = jnp.sum(mask * x, axis=axis) / total
+    return mean, jnp.sum(mask * (x - mean) ** 2, axis=axis) / total
+
+
 def merge_observation_statistics(statistics: ObservationStatistics, observations, weights):
     """``statistics`` updated with the rows of ``observations`` (N, D) where ``weights`` is 1
     (Chan et al.'s pairwise merge of counts, means and variances)."""
     count = jnp.sum(weights)
-    mean = jnp.sum(weights[:, None] * observations, axis=0) / jnp.maximum(count, 1.0)
-    variance = jnp.sum(weights[:, None] * (observations - mean) ** 2, axis=0) / jnp.maximum(count, 1.0)
+    mean, variance = _masked_moments(observations, weights[:, None], axis=0)
     total = statistics.count + count
     delta = mean - statistics.mean
     share = count / jnp.maximum(total, 1.0)
@@ -143,13 +150,6 @@ def restandardize_policy_inputs(policy_params, mean, std):
     bias = first["bias"] + ((mean - old_mean) / old_std) @ first["kernel"]
     return {**policy_params, "params": {**params, "input_mean": mean, "input_std": std,
                                         name: {"kernel": kernel, "bias": bias}}}
-
-
-def _masked_moments(x, mask):
-    """Mean and variance of ``x`` over the steps where ``mask`` is 1."""
-    total = jnp.sum(mask)
-    mean = jnp.sum(mask * x) / total
-    return mean, jnp.sum(mask * (x - mean) ** 2) / total
 
 
 def make_update(
