@@ -32,7 +32,7 @@ from dm_control import suite  # noqa: E402
 from sb3_contrib import TRPO  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
-_TASK = flags.DEFINE_string("task", None, "dm_control suite task as <domain>-<task>.", required=True)
+_TASK = flags.DEFINE_string("task", None, "dm_control suite task as <domain>-<task>.")
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds TRPO and the training environment.")
 _ENV_STEPS = flags.DEFINE_integer(
     "env_steps", 300_000, "Budget in environment steps; TRPO runs the whole rollouts that fit.")
@@ -40,7 +40,7 @@ _EVAL_EVERY = flags.DEFINE_integer("eval_every", 30_000, "Evaluate every this ma
 _EVAL_EPISODES = flags.DEFINE_integer("eval_episodes", 10, "Episodes per evaluation.")
 _TRPO_KWARGS = flags.DEFINE_string(
     "trpo_kwargs", "{}", "JSON object of TRPO constructor arguments over sb3-contrib's defaults.")
-_OUT = flags.DEFINE_string("out", None, "Where to write the JSON curve.", required=True)
+_OUT = flags.DEFINE_string("out", None, "Where to write the JSON curve.")
 
 NET_ARCH = dict(pi=[64, 64], vf=[64, 64])
 EVALUATION_STREAM = 1  # Evaluation episodes come from SeedSequence([seed, 1]), training from seed.
@@ -161,4 +161,6 @@ def main(argv):
 
 
 if __name__ == "__main__":
+    # Required here, not at definition: bench/step_reference.py imports SuiteEnv.
+    flags.mark_flags_as_required(["task", "out"])
     app.run(main)

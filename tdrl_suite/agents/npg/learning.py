@@ -152,13 +152,11 @@ def restandardize_policy_inputs(policy_params, mean, std):
                                         name: {"kernel": kernel, "bias": bias}}}
 
 
-def make_update(
-    networks: networks_lib.NPGNetworks,
-    value_optimizer: optax.GradientTransformation,
-    config: UpdateConfig,
-):
-    """Builds the update: (state, batch arrays, demo arrays, demo_weight, max_kl) -> (state, metrics)."""
-    policy, value = networks.policy, networks.value
+def make_policy_step(policy: networks_lib.GaussianPolicy, config: UpdateConfig):
+    """Builds the policy's natural-gradient step on one batch:
+    (policy_params, flat observations, actions, whitened advantages, weights, demos,
+    demo_weight, max_kl) -> (new policy_params, metrics). ``bench/step_reference.py``
+    sets it beside sb3-contrib TRPO's step on the same batch."""
     c = config
 
     def policy_step(
@@ -227,6 +225,19 @@ def make_update(
             "cg_residual": cg_residual,
         }
         return new_params, metrics
+
+    return policy_step
+
+
+def make_update(
+    networks: networks_lib.NPGNetworks,
+    value_optimizer: optax.GradientTransformation,
+    config: UpdateConfig,
+):
+    """Builds the update: (state, batch arrays, demo arrays, demo_weight, max_kl) -> (state, metrics)."""
+    value = networks.value
+    c = config
+    policy_step = make_policy_step(networks.policy, config)
 
     def value_fit(value_params, opt_state, features, targets, weights, key):
         size = features.shape[0]
