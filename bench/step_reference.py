@@ -5,7 +5,7 @@
 ``bench.learning`` compares whole trainings, whose returns vary widely between seeds; this
 isolates the update. For each task and seed it builds NPG's 64-64 policy, copies its weights
 into sb3-contrib's TRPO policy, samples one batch of 2,048 steps with the policy, and hands
-both learners the same observations, actions and advantages (γ 0.99 rewards-to-go). NPG
+both learners the same observations, actions and advantages (γ 0.99 rewards-to-go, whitened). NPG
 steps with ``npg.DMC_NPG`` set to TRPO's rule (15 CG steps, a 10-try line search, the KL
 limit 0.01 per action dimension); TRPO runs its own ``train()`` with its defaults. Two
 policies: NPG's initialisation (output layer scaled by 0.01, near-constant actions) and the
@@ -100,8 +100,8 @@ def compare(task: str, seed: int, last_layer_scale: float) -> dict:
     params, _ = networks_lib.init_params(networks, jax.random.PRNGKey(seed))
     observations, actions, returns = sample_batch(env, networks.policy, params,
                                                   np.random.default_rng(seed))
-    advantages = returns - returns.mean()
-    whitened = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)  # sb3's.
+    # sb3 whitens the advantages it is given (with the unbiased std); NPG takes them whitened.
+    whitened = (returns - returns.mean()) / (returns.std(ddof=1) + 1e-8)
 
     policy_step = jax.jit(learning.make_policy_step(networks.policy, update_config))
     no_demos = (jnp.zeros((0, observation_size)), jnp.zeros((0, action_size)))
@@ -125,7 +125,7 @@ def compare(task: str, seed: int, last_layer_scale: float) -> dict:
     buffer.observations[:] = observations[:, None]
     buffer.actions[:] = actions[:, None]
     buffer.log_probs[:] = log_prob[:, None]
-    buffer.advantages[:] = advantages[:, None]
+    buffer.advantages[:] = returns[:, None]
     buffer.returns[:] = returns[:, None]
     buffer.full, buffer.pos = True, BATCH_STEPS
     model.train()
