@@ -9,10 +9,12 @@ and TRPO with ``bench/trpo_reference.py`` (64-64 too) in the interpreter
 ``--reference_python`` (its install command is in ``bench/README.md``), at the same budget
 of environment steps. Both evaluate their
 deterministic policy about every ``--eval_every`` steps and at the end. Prints each seed's
-final deterministic return for both learners and the ratio of the means (NPG / TRPO),
+final deterministic return for both learners, their means with standard errors over seeds, and
+the ratio of the means (NPG / TRPO) with its standard error (first-order, from the two means'),
 draws ``<out>/learning_curves.png`` (mean and one standard deviation over seeds against
 environment steps), and prints one JSON object as its last line:
-``{"ratio": {task: r}, "npg": {task: [returns]}, "trpo": {task: [returns]}, "env_steps": N}``.
+``{"ratio": {task: r}, "ratio_standard_error": {task: s}, "npg": {task: [returns]},
+"trpo": {task: [returns]}, "env_steps": N}``.
 Runs already complete in ``--out`` are read, not retrained.
 """
 
@@ -93,6 +95,21 @@ def trpo_is_complete(path: str) -> bool:
             "eval_episodes": _EVAL_EPISODES.value, "trpo_kwargs": json.loads(_TRPO_KWARGS.value)}
 
 
+def mean_and_standard_error(values: list[float]) -> tuple[float, float]:
+    """Mean over seeds and its standard error (0 for a single seed)."""
+    values = np.asarray(values, dtype=float)
+    spread = values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
+    return float(values.mean()), float(spread)
+
+
+def ratio_standard_error(npg: list[float], trpo: list[float]) -> float | None:
+    """First-order standard error of mean(npg) / mean(trpo), the two means independent."""
+    (npg_mean, npg_se), (trpo_mean, trpo_se) = map(mean_and_standard_error, (npg, trpo))
+    if not npg_mean or not trpo_mean:
+        return None
+    return abs(npg_mean / trpo_mean) * float(np.hypot(npg_se / npg_mean, trpo_se / trpo_mean))
+
+
 def run_logged(name: str, command: list[str], log_path: str) -> str | None:
     """Runs ``command`` from the repository root, its output into ``log_path``; None or the failure."""
     print(f"start {name}: {' '.join(command)}", flush=True)
@@ -149,7 +166,8 @@ def main(argv):
     if failures:  # The finished runs stay in --out; a rerun trains only the rest.
         sys.exit("failed trainings:\n" + "\n".join(failures))
 
-    curves, summary = {}, {"ratio": {}, "npg": {}, "trpo": {}, "env_steps": _ENV_STEPS.value}
+    curves, summary = {}, {"ratio": {}, "ratio_standard_error": {}, "npg": {}, "trpo": {},
+                           "env_steps": _ENV_STEPS.value}
     for task in _TASKS.value:
         curves[task] = {"npg": [npg_curve(runs[task, s][0]) for s in seeds],
                         "trpo": [trpo_curve(runs[task, s][1]) for s in seeds]}
@@ -158,12 +176,16 @@ def main(argv):
             finals = [curve[-1][1] for curve in curves[task][learner]]
             steps = sorted({curve[-1][0] for curve in curves[task][learner]})
             summary[learner][task] = finals
+            mean, standard_error = mean_and_standard_error(finals)
             print(f"  {learner:4s} " + "  ".join(f"seed {s}: {r:7.1f}" for s, r in zip(seeds, finals))
-                  + f"  mean {np.mean(finals):7.1f}  (after {', '.join(map(str, steps))} env steps)")
+                  + f"  mean {mean:7.1f} ± {standard_error:5.1f} s.e."
+                  + f"  (after {', '.join(map(str, steps))} env steps)")
         trpo_mean = float(np.mean(summary["trpo"][task]))
         ratio = float(np.mean(summary["npg"][task])) / trpo_mean if trpo_mean else None
-        summary["ratio"][task] = ratio
-        print(f"  ratio of means NPG / TRPO: {'undefined' if ratio is None else f'{ratio:.2f}'}")
+        spread = ratio_standard_error(summary["npg"][task], summary["trpo"][task])
+        summary["ratio"][task], summary["ratio_standard_error"][task] = ratio, spread
+        print("  ratio of means NPG / TRPO: "
+              + ("undefined" if ratio is None else f"{ratio:.2f} ± {spread:.2f} s.e."))
     plot(curves, os.path.join(out, "learning_curves.png"))
     print(f"wrote {os.path.join(out, 'learning_curves.png')}")
     print(json.dumps(summary))
