@@ -105,9 +105,9 @@ def mean_and_standard_error(values: list[float]) -> tuple[float, float]:
 def ratio_standard_error(npg: list[float], trpo: list[float]) -> float | None:
     """First-order standard error of mean(npg) / mean(trpo), the two means independent."""
     (npg_mean, npg_se), (trpo_mean, trpo_se) = map(mean_and_standard_error, (npg, trpo))
-    if not npg_mean or not trpo_mean:
+    if not trpo_mean:
         return None
-    return abs(npg_mean / trpo_mean) * float(np.hypot(npg_se / npg_mean, trpo_se / trpo_mean))
+    return float(np.hypot(npg_se, npg_mean * trpo_se / trpo_mean)) / abs(trpo_mean)
 
 
 def run_logged(name: str, command: list[str], log_path: str) -> str | None:
