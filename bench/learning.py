@@ -102,12 +102,14 @@ def mean_and_standard_error(values: list[float]) -> tuple[float, float]:
     return float(values.mean()), float(spread)
 
 
-def ratio_standard_error(npg: list[float], trpo: list[float]) -> float | None:
-    """First-order standard error of mean(npg) / mean(trpo), the two means independent."""
+def ratio_and_standard_error(npg: list[float], trpo: list[float]) -> tuple[float | None, float | None]:
+    """mean(npg) / mean(trpo) and its first-order standard error (the two means independent);
+    both None where TRPO's mean is 0."""
     (npg_mean, npg_se), (trpo_mean, trpo_se) = map(mean_and_standard_error, (npg, trpo))
     if not trpo_mean:
-        return None
-    return float(np.hypot(npg_se, npg_mean * trpo_se / trpo_mean)) / abs(trpo_mean)
+        return None, None
+    spread = float(np.hypot(npg_se, npg_mean * trpo_se / trpo_mean)) / abs(trpo_mean)
+    return npg_mean / trpo_mean, spread
 
 
 def run_logged(name: str, command: list[str], log_path: str) -> str | None:
@@ -180,9 +182,7 @@ def main(argv):
             print(f"  {learner:4s} " + "  ".join(f"seed {s}: {r:7.1f}" for s, r in zip(seeds, finals))
                   + f"  mean {mean:7.1f} ± {standard_error:5.1f} s.e."
                   + f"  (after {', '.join(map(str, steps))} env steps)")
-        trpo_mean = float(np.mean(summary["trpo"][task]))
-        ratio = float(np.mean(summary["npg"][task])) / trpo_mean if trpo_mean else None
-        spread = ratio_standard_error(summary["npg"][task], summary["trpo"][task])
+        ratio, spread = ratio_and_standard_error(summary["npg"][task], summary["trpo"][task])
         summary["ratio"][task], summary["ratio_standard_error"][task] = ratio, spread
         print("  ratio of means NPG / TRPO: "
               + ("undefined" if ratio is None else f"{ratio:.2f} ± {spread:.2f} s.e."))
