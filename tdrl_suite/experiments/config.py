@@ -33,6 +33,7 @@ VARIANTS = {
     "tdrl_dapg_mean_pose": ("tdrl_dapg", {"pose_prior": "mean_pose"}),
     "tdrl": ("tdrl", {}),
     "npg": ("npg", {}),
+    "npg_dense": ("npg", {"reward": "dense"}),  # The baseline with a shaped reward, no pose.
 }
 
 # Preset values for the flags a user leaves unset. A preset gives its budget either in

@@ -76,6 +76,7 @@ def test_a_runs_variant_names_its_agent_and_the_settings_that_differ_from_the_ag
     assert variant("tdrl_dapg", pose_prior="mean_pose") == "relocate_apple_tdrl_dapg_mean_pose_2"
     assert variant("tdrl", "sparse", pose_prior="mean_pose") == "relocate_apple_tdrl_sparse_mean_pose_2"
     assert variant("npg") == "relocate_apple_npg_2"
+    assert variant("npg", "dense") == "relocate_apple_npg_dense_2"
     for name, (agent, settings) in config_lib.VARIANTS.items():
         reward = settings.get("reward")
         others = {k: v for k, v in settings.items() if k != "reward"}
