@@ -87,7 +87,9 @@ def _mean_std(values) -> tuple[float, float]:
 
 
 def table1(runs: list[dict]) -> tuple[list[str], list[dict]]:
-    """(agents, rows): each row has ``object`` and per agent (mean, std, seeds) of success in %."""
+    """(agents, rows): each row has ``object`` and per agent (mean, std, seeds) of success in %;
+    the last, ``MEAN_ROW``, (mean, std, objects) over the objects, None for an agent without
+    runs on every object."""
     agents = _agents(runs)
     grouped = collections.defaultdict(list)
     for run in runs:
@@ -101,10 +103,12 @@ def table1(runs: list[dict]) -> tuple[list[str], list[dict]]:
             values = grouped.get((obj, agent))
             row[agent] = (*_mean_std(values), len(values)) if values else None
         rows.append(row)
+    # Over every object or none: a mean over the objects an agent happens to have would
+    # not compare with a full column's.
     mean_row = {"object": MEAN_ROW}
     for agent in agents:
         means = [row[agent][0] for row in rows if row[agent] is not None]
-        mean_row[agent] = (*_mean_std(means), len(means)) if means else None
+        mean_row[agent] = (*_mean_std(means), len(means)) if len(means) == len(rows) else None
     return agents, rows + [mean_row]
 
 
@@ -120,7 +124,8 @@ def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) 
         return "n/a" if value is None else f"{value[0]:.1f} ± {value[1]:.1f} ({value[2]})"
 
     markdown = ["Success rate (%) of the deterministic policy over held-out evaluation episodes, "
-                "mean ± std over training seeds (their number in brackets; the mean row: over objects)."]
+                "mean ± std over training seeds (their number in brackets; the mean row: over objects, "
+                "for the agents with runs on every object)."]
     if runs:
         markdown.append(
             f"Budget: {_span(int(run['steps'][-1]) for run in runs if len(run['steps']))} environment "

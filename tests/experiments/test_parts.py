@@ -172,7 +172,7 @@ def _run(task, agent, seed, success, training_success=(0.0, 0.0, 0.0), clone=Non
             "wall_seconds": 60.0 * np.arange(1, iterations + 1.0)}
 
 
-def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():
+def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects_with_a_run_on_each():
     run = _run
 
     runs = [run("relocate_mug_like", "npg", 0, 0.2), run("relocate_mug_like", "npg", 1, 0.4),
@@ -183,7 +183,7 @@ def test_table1_is_mean_and_sample_std_over_seeds_then_over_objects():
     assert by_object["mug_like"]["npg"] == pytest.approx((30.0, np.sqrt(200.0), 2))
     assert by_object["mug_like"]["tdrl"] is None
     assert by_object[reporting.MEAN_ROW]["npg"] == pytest.approx((60.0, np.std([30, 90], ddof=1), 2))
-    assert by_object[reporting.MEAN_ROW]["tdrl"] == pytest.approx((100.0, 0.0, 1))
+    assert by_object[reporting.MEAN_ROW]["tdrl"] is None  # No run on mug_like: no mean.
 
 
 def test_report_writes_markdown_csv_and_figure(tmp_path):
