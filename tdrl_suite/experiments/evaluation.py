@@ -46,6 +46,17 @@ class EpisodeResult:
     episode_return: float
     length: int
     success: bool | None  # None: the task has no success metric.
+    # The task's ``episode_progress`` (Relocate's: how near a failed episode came); None
+    # for tasks without one.
+    max_lift: float | None = None
+    lifted: bool | None = None
+    min_target_distance: float | None = None
+
+
+def episode_progress(environment) -> dict:
+    """The finished episode's ``episode_progress`` by its task; {} if the task has none."""
+    task = getattr(environment, "task", None)
+    return task.episode_progress() if hasattr(task, "episode_progress") else {}
 
 
 class PolicyEvaluator:
@@ -81,17 +92,26 @@ class PolicyEvaluator:
             observers = [video.FrameRecorder(self._renderer, frames)] if index < video_episodes else []
             episode = EnvironmentLoop(environment, self._actor, observers).run_episode()
             results.append(EpisodeResult(seed, episode["episode_return"], episode["episode_length"],
-                                         episode_success(environment)))
+                                         episode_success(environment),
+                                         **episode_progress(environment)))
         clip = video.Clip(frames, video.frames_per_second(environment)) if video_episodes else None
         return results, clip
 
 
 def summarize(results: list[EpisodeResult]) -> dict:
-    """Success rate (None without a success metric), mean return and episode count."""
+    """Success rate (None without a success metric), mean return and episode count; with the
+    task's progress measures, the fraction of episodes that lifted the object and the means
+    of its highest lift and closest approach to the target (m)."""
     successes = [r.success for r in results]
     success_rate = None if None in successes else float(np.mean(successes))
-    return {
+    summary = {
         "success_rate": success_rate,
         "mean_return": float(np.mean([r.episode_return for r in results])),
         "episodes": len(results),
     }
+    if all(r.max_lift is not None for r in results):
+        summary.update(lifted_rate=float(np.mean([r.lifted for r in results])),
+                       mean_max_lift=float(np.mean([r.max_lift for r in results])),
+                       mean_min_target_distance=float(np.mean([r.min_target_distance
+                                                               for r in results])))
+    return summary

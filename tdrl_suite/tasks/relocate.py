@@ -19,6 +19,9 @@ OBJECT_X_RANGE, OBJECT_Y_RANGE = (-0.15, 0.15), (-0.15, 0.30)
 TARGET_X_RANGE, TARGET_Y_RANGE, TARGET_Z_RANGE = (-0.2, 0.2), (-0.2, 0.2), (0.15, 0.35)
 GOAL_RADIUS = 0.1
 SUCCESS_STEPS = 25  # An episode succeeds with goal_achieved on more steps than this.
+# How far above its height after the first step the object must rise to count as lifted:
+# clear of the table, and half the way to the lowest target (TARGET_Z_RANGE's 0.15).
+LIFT_HEIGHT = 0.05
 CAMERA_KINDS = ("rgb", "depth", "segmentation")
 
 
@@ -55,6 +58,8 @@ class Relocate(composer.Task):
         self._target_pose = None
         self._step_count = 0
         self._goal_achieved = np.zeros(self._horizon, dtype=bool)
+        self._object_height = np.zeros(self._horizon)
+        self._target_distance = np.zeros(self._horizon)
         self._task_observables = self._build_task_observables(cameras, camera_size)
 
     # ---------------------------------------------------------------- observables
@@ -189,6 +194,8 @@ class Relocate(composer.Task):
         self._target_pose = None
         self._step_count = 0
         self._goal_achieved[:] = False
+        self._object_height[:] = 0.0
+        self._target_distance[:] = 0.0
 
     def set_target_pose(self, pose):
         """Sets this episode's target finger pose (22 angles, `joints.FINGER_JOINTS`)."""
@@ -228,19 +235,37 @@ class Relocate(composer.Task):
     def after_step(self, physics, random_state):
         del random_state
         if self._step_count < self._horizon:
-            self._goal_achieved[self._step_count] = self.goal_achieved(physics)
+            step = self._step_count
+            self._target_distance[step] = self._object_to_target_distance()
+            self._goal_achieved[step] = self._target_distance[step] < GOAL_RADIUS
+            self._object_height[step] = self._site_xpos[self._object_site, 2]
         self._step_count += 1
 
     def goal_achieved(self, physics) -> bool:
         """Per-step success: the object's centre of mass within 10 cm of the target."""
         del physics  # Reads the cached arrays of the compiled physics.
-        distance = np.linalg.norm(self._site_xpos[self._object_site]
-                                  - self._site_xpos[self._target_site])
-        return bool(distance < GOAL_RADIUS)
+        return bool(self._object_to_target_distance() < GOAL_RADIUS)
+
+    def _object_to_target_distance(self) -> float:
+        return float(np.linalg.norm(self._site_xpos[self._object_site]
+                                    - self._site_xpos[self._target_site]))
 
     def episode_success(self) -> bool:
         """Whether the episode so far counts as a success (DAPG's criterion)."""
         return episode_success(self._goal_achieved[:self._step_count])
+
+    def episode_progress(self) -> dict:
+        """How near the episode so far came to success, for policies that never succeed:
+        ``max_lift`` (m, the object's highest rise above its height after the first step),
+        ``lifted`` (it rose more than ``LIFT_HEIGHT``) and ``min_target_distance`` (m, the
+        object's closest approach to the target)."""
+        steps = min(self._step_count, self._horizon)
+        if steps == 0:
+            raise RuntimeError("episode_progress needs at least one step of the episode")
+        heights = self._object_height[:steps]
+        max_lift = float(heights.max() - heights[0])
+        return {"max_lift": max_lift, "lifted": max_lift > LIFT_HEIGHT,
+                "min_target_distance": float(self._target_distance[:steps].min())}
 
     @property
     def goal_achieved_steps(self) -> np.ndarray:

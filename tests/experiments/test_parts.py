@@ -154,11 +154,15 @@ def test_evaluation_scores_an_expert_1_and_a_still_hand_0():
     expert = evaluation.PolicyEvaluator(factory, actor_factory=npg.ScriptedActorFactory(demos.ScriptedPolicy))
     results, _ = expert({}, seeds)
     assert [r.success for r in results] == [True] * 4 and all(r.length == 200 for r in results)
-    assert evaluation.summarize(results)["success_rate"] == 1.0
+    summary = evaluation.summarize(results)
+    assert summary["success_rate"] == 1.0 and summary["lifted_rate"] == 1.0
+    assert summary["mean_min_target_distance"] < 0.1  # The expert holds it at the target.
     builder = npg.NPGBuilder(npg.NPGConfig(num_trajectories=2, max_episode_steps=200))
     still = builder.make_learner(builder.make_networks(83, 30), seed=0)  # Near-zero actions.
     results, _ = evaluation.PolicyEvaluator(factory)(still.get_variables(["policy"])[0], seeds)
-    assert evaluation.summarize(results)["success_rate"] == 0.0
+    summary = evaluation.summarize(results)
+    assert summary["success_rate"] == 0.0 and summary["lifted_rate"] == 0.0
+    assert summary["mean_max_lift"] < 0.01 and summary["mean_min_target_distance"] > 0.1
 
 
 def _run(task, agent, seed, success, training_success=(0.0, 0.0, 0.0), clone=None):

@@ -29,6 +29,8 @@ def test_evaluate_prints_eval_json_last_and_uses_held_out_seeds(tiny_run):
     assert all(int(e["length"]) == TINY_OVERRIDES["horizon"] for e in episodes)
     mean_return = sum(float(e["episode_return"]) for e in episodes) / len(episodes)
     assert abs(mean_return - printed["mean_return"]) < 1e-9
+    lifted = sum(e["lifted"] == "True" for e in episodes) / len(episodes)
+    assert printed["lifted_rate"] == lifted
     seeds = {int(e["seed"]) for e in episodes}
     training = evaluation.training_seeds(0, TINY_OVERRIDES["num_iterations"], TINY_OVERRIDES["num_episodes"])
     assert len(seeds) == 100 and not seeds & training

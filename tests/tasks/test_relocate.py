@@ -46,6 +46,31 @@ def test_no_success_when_object_stays_on_table(name):
         timestep = env.step(_hold_action(env))
     assert not env.task.episode_success()
     assert env.task.goal_achieved_steps.sum() == 0
+    progress = env.task.episode_progress()
+    assert not progress["lifted"] and abs(progress["max_lift"]) < 0.01
+    assert progress["min_target_distance"] > relocate.GOAL_RADIUS
+
+
+def test_progress_records_the_lift_and_the_closest_approach():
+    env = tasks.load("relocate_apple", seed=4, horizon=40)
+    env.reset()
+    for _ in range(3):
+        env.step(_hold_action(env))
+    start = env.task.object_position(env.physics)
+    centre_of_mass = env.physics.bind(env.task.prop.body).ipos.copy()
+    assert not env.task.episode_progress()["lifted"]
+    # Raised 12 cm for one step, then placed 3 cm from the target for one step.
+    _teleport_object(env, start + [0.0, 0.0, 0.12] - centre_of_mass)
+    env.physics.forward()
+    env.step(_hold_action(env))
+    progress = env.task.episode_progress()
+    assert progress["lifted"] and progress["max_lift"] == pytest.approx(0.12, abs=0.005)
+    target = env.physics.named.data.site_xpos["target"].copy()
+    assert progress["min_target_distance"] > 0.05  # This seed's target is 6.8 cm from there.
+    _teleport_object(env, target + [0.03, 0.0, 0.0] - centre_of_mass)
+    env.physics.forward()
+    env.step(_hold_action(env))
+    assert env.task.episode_progress()["min_target_distance"] == pytest.approx(0.03, abs=0.005)
 
 
 def test_success_needs_more_than_25_steps():
