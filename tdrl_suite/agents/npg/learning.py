@@ -532,7 +532,14 @@ class NPGLearner(interfaces.Learner):
             payload = f.read()
         target = {"state": self._state, "version": self._version}
         try:
-            restored = flax.serialization.from_bytes(target, payload)
+            raw = flax.serialization.msgpack_restore(payload)
+            state = raw.get("state") if isinstance(raw, dict) else None
+            if isinstance(state, dict) and "observation_statistics" not in state:
+                # Written before observation normalisation existed, so by a learner that
+                # never normalised: it continues with unused, fresh statistics.
+                state["observation_statistics"] = flax.serialization.to_state_dict(
+                    self._state.observation_statistics)
+            restored = flax.serialization.from_state_dict(target, raw)
         except Exception as error:  # msgpack and flax raise several types for a bad file.
             raise ValueError(f"{path} is not an NPG learner checkpoint: {error}") from error
         expected, found = jax.tree.structure(target), jax.tree.structure(restored)

@@ -177,6 +177,26 @@ def test_save_restore_round_trip(tmp_path):
     assert learner.step(batch)["kl"] == restored.step(batch)["kl"]
 
 
+def test_restore_reads_a_checkpoint_from_before_observation_statistics(tmp_path):
+    """Checkpoints written before ``LearnerState.observation_statistics`` existed (e.g. the
+    results' runs at commit bb9aeb0) restore, and the learner goes on as the saved one."""
+    import flax.serialization
+
+    learner = _learner()
+    learner.step(random_batch(learner, np.random.default_rng(0)))
+    payload = flax.serialization.to_state_dict({"state": learner.state, "version": learner.version})
+    del payload["state"]["observation_statistics"]
+    path = tmp_path / "old.ckpt"
+    path.write_bytes(flax.serialization.msgpack_serialize(payload))
+    restored = _learner()
+    restored.restore(str(path))
+    assert restored.version == 1
+    np.testing.assert_array_equal(ravel_pytree(restored.state.policy_params)[0],
+                                  ravel_pytree(learner.state.policy_params)[0])
+    batch = random_batch(learner, np.random.default_rng(1), version=1)
+    assert learner.step(batch)["kl"] == restored.step(batch)["kl"]
+
+
 def test_config_rejects_bad_values():
     with pytest.raises(ValueError, match="discount"):
         NPGConfig(discount=1.5)
