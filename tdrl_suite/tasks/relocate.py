@@ -19,9 +19,11 @@ OBJECT_X_RANGE, OBJECT_Y_RANGE = (-0.15, 0.15), (-0.15, 0.30)
 TARGET_X_RANGE, TARGET_Y_RANGE, TARGET_Z_RANGE = (-0.2, 0.2), (-0.2, 0.2), (0.15, 0.35)
 GOAL_RADIUS = 0.1
 SUCCESS_STEPS = 25  # An episode succeeds with goal_achieved on more steps than this.
-# How far above its height after the first step the object must rise to count as lifted:
-# clear of the table, and half the way to the lowest target (TARGET_Z_RANGE's 0.15).
-LIFT_HEIGHT = 0.05
+# How far above its height after the first step the object must rise to count as lifted in
+# `episode_progress`: clear of the table, short of the lowest target (TARGET_Z_RANGE). A rise,
+# not DAPG's absolute height (`rewards.LIFT_HEIGHT`), because the objects' centres of mass rest
+# at different heights: the same absolute height is a different rise for each.
+LIFTED_RISE = 0.05
 CAMERA_KINDS = ("rgb", "depth", "segmentation")
 
 
@@ -257,14 +259,14 @@ class Relocate(composer.Task):
     def episode_progress(self) -> dict:
         """How near the episode so far came to success, for policies that never succeed:
         ``max_lift`` (m, the object's highest rise above its height after the first step),
-        ``lifted`` (it rose more than ``LIFT_HEIGHT``) and ``min_target_distance`` (m, the
+        ``lifted`` (it rose more than ``LIFTED_RISE``) and ``min_target_distance`` (m, the
         object's closest approach to the target)."""
         steps = min(self._step_count, self._horizon)
         if steps == 0:
             raise RuntimeError("episode_progress needs at least one step of the episode")
         heights = self._object_height[:steps]
         max_lift = float(heights.max() - heights[0])
-        return {"max_lift": max_lift, "lifted": max_lift > LIFT_HEIGHT,
+        return {"max_lift": max_lift, "lifted": max_lift > LIFTED_RISE,
                 "min_target_distance": float(self._target_distance[:steps].min())}
 
     @property
