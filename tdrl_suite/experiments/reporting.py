@@ -155,6 +155,11 @@ def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) 
     return md_path, csv_path
 
 
+def agent_colours(runs: list[dict]) -> dict:
+    """One matplotlib colour per agent, the same in every panel whichever objects it ran on."""
+    return {agent: f"C{index % 10}" for index, agent in enumerate(_agents(runs))}
+
+
 def plot_success_curves(runs: list[dict], path: str):
     """Figure 4: training success against environment steps, mean ± std over seeds,
     a panel per object; circles mark the clones' evaluations, squares the final ones."""
@@ -167,6 +172,7 @@ def plot_success_curves(runs: list[dict], path: str):
     columns = min(3, len(objects))
     rows = -(-len(objects) // columns)
     figure, axes = plt.subplots(rows, columns, figsize=(4.5 * columns, 3.3 * rows), squeeze=False)
+    colours = agent_colours(runs)
     for ax, obj in zip(axes.flat, objects):
         for agent in _agents(runs):
             group = [run for run in runs if _object(run["task"]) == obj and run["agent"] == agent]
@@ -176,7 +182,7 @@ def plot_success_curves(runs: list[dict], path: str):
             steps = group[0]["steps"][:length] / 1e6
             stacked = 100 * np.stack([run["training_success"][:length] for run in group])
             mean, std = stacked.mean(axis=0), stacked.std(axis=0)
-            line, = ax.plot(steps, mean, marker="o" if length < 20 else None,
+            line, = ax.plot(steps, mean, marker="o" if length < 20 else None, color=colours[agent],
                             label=f"{agent} ({len(group)} seed{'s' if len(group) > 1 else ''})")
             ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2)
             clones = [run["clone_success"] for run in group if run["clone_success"] is not None]
@@ -191,7 +197,8 @@ def plot_success_curves(runs: list[dict], path: str):
         ax.set_xlim(left=0)
         ax.set_ylabel("success (%)")
         ax.set_ylim(-2, 102)
-        ax.legend(fontsize="small", loc="lower right")
+        # Curves sit near 100 % (with demonstrations) or near 0 % (from scratch).
+        ax.legend(fontsize="small", loc="center right")
     for ax in list(axes.flat)[len(objects):]:
         ax.set_visible(False)
     figure.tight_layout()

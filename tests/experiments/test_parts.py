@@ -206,6 +206,14 @@ def test_report_writes_markdown_csv_and_figure(tmp_path):
     assert iio.imread(str(tmp_path / "figure.png")).shape[2] in (3, 4)
 
 
+def test_an_agent_has_one_colour_in_every_panel():
+    runs = [_run("relocate_apple", "tdrl_dapg", 0, 1.0), _run("relocate_apple", "npg", 0, 0.0),
+            _run("relocate_camera", "tdrl_dapg_dense", 0, 1.0)]
+    # One colour per agent for the whole figure, in config.VARIANTS' order: npg, on the apple
+    # only, and the dense ablation, on the camera only, do not share one.
+    assert reporting.agent_colours(runs) == {"tdrl_dapg": "C0", "tdrl_dapg_dense": "C1", "npg": "C2"}
+
+
 def test_time_to_90_is_the_first_iteration_at_90_percent_with_the_demonstrations_counted(tmp_path):
     runs = [_run("relocate_apple", "tdrl_dapg", 0, 1.0, (0.5, 0.92, 0.85, 0.95)),
             _run("relocate_camera", "tdrl_dapg", 0, 0.8, (0.5, 0.89, 0.8))]
