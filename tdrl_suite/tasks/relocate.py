@@ -59,7 +59,7 @@ class Relocate(composer.Task):
 
         self._target_pose = None
         self._step_count = 0
-        self._goal_achieved = np.zeros(self._horizon, dtype=bool)
+        # Per step of the episode, read up to `step_count` only (so never cleared on reset).
         self._object_height = np.zeros(self._horizon)
         self._target_distance = np.zeros(self._horizon)
         self._task_observables = self._build_task_observables(cameras, camera_size)
@@ -195,9 +195,6 @@ class Relocate(composer.Task):
         physics.bind(self._arena.target_site).pos = target
         self._target_pose = None
         self._step_count = 0
-        self._goal_achieved[:] = False
-        self._object_height[:] = 0.0
-        self._target_distance[:] = 0.0
 
     def set_target_pose(self, pose):
         """Sets this episode's target finger pose (22 angles, `joints.FINGER_JOINTS`)."""
@@ -239,7 +236,6 @@ class Relocate(composer.Task):
         if self._step_count < self._horizon:
             step = self._step_count
             self._target_distance[step] = self._object_to_target_distance()
-            self._goal_achieved[step] = self._target_distance[step] < GOAL_RADIUS
             self._object_height[step] = self._site_xpos[self._object_site, 2]
         self._step_count += 1
 
@@ -254,7 +250,7 @@ class Relocate(composer.Task):
 
     def episode_success(self) -> bool:
         """Whether the episode so far counts as a success (DAPG's criterion)."""
-        return episode_success(self._goal_achieved[:self._step_count])
+        return episode_success(self.goal_achieved_steps)
 
     def episode_progress(self) -> dict:
         """How near the episode so far came to success, for policies that never succeed:
@@ -271,7 +267,7 @@ class Relocate(composer.Task):
 
     @property
     def goal_achieved_steps(self) -> np.ndarray:
-        return self._goal_achieved[:self._step_count].copy()
+        return self._target_distance[:min(self._step_count, self._horizon)] < GOAL_RADIUS
 
     def should_terminate_episode(self, physics):
         del physics
