@@ -4,6 +4,7 @@ from tdrl_suite.agents import npg
 from tdrl_suite.agents.backends import BACKENDS, Sampler, make_sampler
 from tdrl_suite.agents.environment_loop import (
     EnvironmentLoop,
+    episode_progress,
     episode_seeds,
     episode_success,
     reseed_environment,

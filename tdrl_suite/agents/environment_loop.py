@@ -1,5 +1,5 @@
 """The loop that runs an actor's episodes, the per-episode seeds that make them reproducible,
-and what a finished episode reports: its success."""
+and what a finished episode reports: its success and how near it came."""
 
 import time
 from collections.abc import Sequence
@@ -82,3 +82,10 @@ def episode_success(environment: dm_env.Environment) -> bool | None:
     if hasattr(task, "episode_success"):
         return bool(task.episode_success())
     return None
+
+
+def episode_progress(environment: dm_env.Environment) -> dict:
+    """The finished episode's ``episode_progress`` by its task (Relocate's: highest lift,
+    whether it lifted, closest approach to the target); {} if the task has none."""
+    task = getattr(environment, "task", None)
+    return task.episode_progress() if hasattr(task, "episode_progress") else {}

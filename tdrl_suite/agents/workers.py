@@ -97,7 +97,12 @@ class EpisodeWorker:
         self.actor.update(wait=True)
         self._loop.run_episode()
         trajectory = self._adder.pop(self._client.version, episode_seed)
+        # Tasks with a success metric and progress measures (our Relocate tasks) report them.
+        reports = {key: np.asarray(value) for key, value
+                   in environment_loop.episode_progress(self.environment).items()}
         success = environment_loop.episode_success(self.environment)
-        if success is not None:  # Tasks with a success metric (our Relocate tasks).
-            trajectory = trajectory._replace(extras={**trajectory.extras, "success": np.bool_(success)})
+        if success is not None:
+            reports["success"] = np.bool_(success)
+        if reports:
+            trajectory = trajectory._replace(extras={**trajectory.extras, **reports})
         return trajectory

@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 
 from tdrl_suite.agents import (EnvironmentLoop, StaticVariableSource, VariableClient, episode_seeds,
-                               episode_success, reseed_environment)
+                               episode_progress, episode_success, reseed_environment)
 from tdrl_suite.agents.npg import NPGActorFactory
 from tdrl_suite.experiments import video
 
@@ -51,12 +51,6 @@ class EpisodeResult:
     max_lift: float | None = None
     lifted: bool | None = None
     min_target_distance: float | None = None
-
-
-def episode_progress(environment) -> dict:
-    """The finished episode's ``episode_progress`` by its task; {} if the task has none."""
-    task = getattr(environment, "task", None)
-    return task.episode_progress() if hasattr(task, "episode_progress") else {}
 
 
 class PolicyEvaluator:

@@ -16,8 +16,8 @@ from tdrl_suite import atomic
 METRICS_FILE = "metrics.csv"
 TENSORBOARD_DIR = "tensorboard"
 COLUMNS = (
-    "iteration", "total_steps", "episode_return_mean", "success_rate", "eval_success_rate",
-    "eval_return_mean",
+    "iteration", "total_steps", "episode_return_mean", "success_rate", "lifted_rate",
+    "mean_max_lift", "eval_success_rate", "eval_return_mean",
     "kl", "policy_accepted", "step_fraction", "value_loss_after", "value_explained_variance",
     "log_std_mean", "sampling_seconds",
     "update_seconds", "steps_per_second", "wall_seconds",

@@ -106,6 +106,9 @@ def test_tdrl_iteration_runs_end_to_end(conditioner_factory):
         ENVIRONMENT, config, num_iterations=1, seed=0, conditioner_factory=conditioner_factory
     )
     assert learner.version == 1 and np.isfinite(history[0]["episode_return_mean"])
+    # Relocate episodes report success and progress; each iteration logs their means.
+    assert history[0]["success_rate"] in (0.0, 0.5, 1.0) and history[0]["lifted_rate"] in (0.0, 0.5, 1.0)
+    assert history[0]["mean_max_lift"] >= 0.0
     assert learner.get_variables(["policy"])[0]["params"]["hidden_0"]["kernel"].shape[0] == 83 + 22
 
 

@@ -82,9 +82,12 @@ def test_episodes_of_tasks_with_a_success_metric_record_it():
     trajectory = worker.run_episode(5)
     assert trajectory.extras["success"] == worker.environment.task.episode_success()
     assert not trajectory.extras["success"]  # A near-still hand relocates nothing.
+    progress = worker.environment.task.episode_progress()
+    assert {key: trajectory.extras[key] for key in progress} == progress
+    assert not trajectory.extras["lifted"] and trajectory.extras["max_lift"] < relocate.LIFTED_RISE
     walk_source = variable_utils.StaticVariableSource({"policy": _params(rng), "version": 0})
     walk = workers.EpisodeWorker(workers.WorkerSpec(RandomWalk, NPGActorFactory()), walk_source)
-    assert "success" not in walk.run_episode(1).extras
+    assert not {"success", "lifted", "max_lift"} & set(walk.run_episode(1).extras)
 
 
 def test_a_successful_episode_is_recorded_as_a_success():
@@ -101,3 +104,5 @@ def test_a_successful_episode_is_recorded_as_a_success():
         distances = np.linalg.norm(trajectory.observations[1:, start:start + 3], axis=1)
         assert np.sum(distances < relocate.GOAL_RADIUS) > relocate.SUCCESS_STEPS
         assert trajectory.extras["success"] is np.True_
+        assert trajectory.extras["lifted"] and trajectory.extras["max_lift"] > relocate.LIFTED_RISE
+        assert trajectory.extras["min_target_distance"] < relocate.GOAL_RADIUS

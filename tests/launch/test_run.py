@@ -49,6 +49,7 @@ def test_tiny_run_leaves_checkpoint_metrics_events_config_and_video(tiny_run):
     assert [row["total_steps"] for row in rows] == [80, 160]
     assert all(np.isfinite(row["kl"]) and row["eval_success_rate"] == 0.0 for row in rows)
     assert all(row["success_rate"] == 0.0 for row in rows)  # Training episodes' own metric.
+    assert all(row["lifted_rate"] is not None and row["mean_max_lift"] >= 0.0 for row in rows)
 
     scalars = read_scalars(os.path.join(workdir, metrics.TENSORBOARD_DIR))
     assert set(scalars["kl"]) == {1, 2}

@@ -102,6 +102,19 @@ def policy_sizes(environment, conditioner_factory: Callable | None = None) -> tu
     return observation_size, action_spec.shape[0]
 
 
+# Per-iteration means of the episodes' reports (workers.EpisodeWorker.run_episode): the
+# training success, and progress that a policy shows before it ever succeeds.
+EPISODE_REPORT_MEANS = {"success": "success_rate", "lifted": "lifted_rate",
+                        "max_lift": "mean_max_lift"}
+
+
+def episode_report_means(trajectories) -> dict:
+    """``EPISODE_REPORT_MEANS``' metrics over the batch, for the reports every episode has."""
+    return {name: float(np.mean([t.extras[key] for t in trajectories]))
+            for key, name in EPISODE_REPORT_MEANS.items()
+            if all(key in t.extras for t in trajectories)}
+
+
 def train(
     environment_factory: workers.EnvironmentFactory,
     config: NPGConfig,
@@ -143,8 +156,7 @@ def train(
                 sampling_seconds=sampled - start,
                 update_seconds=time.perf_counter() - sampled,
             )
-            if all("success" in t.extras for t in trajectories):
-                metrics["success_rate"] = float(np.mean([t.extras["success"] for t in trajectories]))
+            metrics.update(episode_report_means(trajectories))
             history.append(metrics)
             if progress_fn is not None:
                 progress_fn(metrics)

@@ -1,10 +1,13 @@
-"""NPG learns a dm_control suite task close to its maximum return, far above fixed policies."""
+"""NPG's training loop: it learns a dm_control suite task close to its maximum return, far
+above fixed policies, and logs the means of the episodes' reports per iteration."""
+
+import types
 
 import numpy as np
 import pytest
 
 from tdrl_suite.agents import environment_loop, workers
-from tdrl_suite.agents.npg import NPGConfig, train
+from tdrl_suite.agents.npg import NPGConfig, builder, train
 
 FACTORY = workers.SuiteEnvironmentFactory("cartpole", "balance", time_limit=2.0)  # 200 steps
 
@@ -41,3 +44,14 @@ def test_npg_balances_cartpole_close_to_the_maximum_return():
     assert history[0]["episode_return_mean"] < random_mean + random_std
     assert learner.version == 20
     assert all(m["policy_accepted"] for m in history[:3])
+
+
+def test_iteration_metrics_average_the_reports_every_episode_has():
+    episodes = [types.SimpleNamespace(extras={"success": np.bool_(s), "lifted": np.bool_(l),
+                                              "max_lift": np.asarray(m)})
+                for s, l, m in ((True, True, 0.2), (False, True, 0.1), (False, False, 0.0))]
+    assert builder.episode_report_means(episodes) == pytest.approx(
+        {"success_rate": 1 / 3, "lifted_rate": 2 / 3, "mean_max_lift": 0.1})
+    del episodes[0].extras["lifted"]  # A report that one episode lacks is left out.
+    assert set(builder.episode_report_means(episodes)) == {"success_rate", "mean_max_lift"}
+    assert builder.episode_report_means([types.SimpleNamespace(extras={})]) == {}
