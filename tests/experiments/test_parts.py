@@ -114,6 +114,18 @@ def test_metrics_writer_drops_rows_after_the_resumed_iteration(tmp_path):
     assert rows[0]["policy_accepted"] == 1 and rows[3]["policy_accepted"] is None
 
 
+def test_resuming_a_metrics_file_of_fewer_columns_rewrites_it_with_every_column(tmp_path):
+    path = tmp_path / metrics.METRICS_FILE  # As written before lifted_rate existed.
+    path.write_text("iteration,total_steps,success_rate,kl\n1,10,0,0.01\n2,20,0.5,0.02\n")
+    writer = metrics.MetricsWriter(str(tmp_path), resume_iteration=2)
+    writer.write({"iteration": 3, "total_steps": 30, "lifted_rate": 0.25, "kl": 0.03})
+    writer.close()
+    rows = metrics.read_metrics(str(path))
+    assert list(rows[0]) == list(metrics.COLUMNS)
+    assert [(r["iteration"], r["success_rate"], r["lifted_rate"]) for r in rows] == [
+        (1, 0, None), (2, 0.5, None), (3, None, 0.25)]
+
+
 def test_log_line_shows_progress_success_return_kl_times_speed_and_eta():
     line = metrics.format_log_line(
         {"iteration": 7, "success_rate": 0.125, "eval_success_rate": 0.25,
