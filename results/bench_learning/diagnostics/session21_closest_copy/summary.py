@@ -1,33 +1,19 @@
 """Prints this directory's walker-walk table and draws curves.png from the runs kept under
 results/bench_learning (run from anywhere: paths are relative to this file)."""
 
-import csv
 import glob
-import json
 import os
+import sys
 
 import numpy as np
 from matplotlib.figure import Figure
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BENCH = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(BENCH)))  # The repository root.
+from bench.learning import mean_and_standard_error, npg_curve, trpo_curve  # noqa: E402
+
 SEEDS = range(10)
-
-
-def npg_launch_curve(path):
-    with open(path) as f:
-        return [(int(r["total_steps"]), float(r["eval_return_mean"]))
-                for r in csv.DictReader(f) if r["eval_return_mean"]]
-
-
-def json_curve(path):
-    with open(path) as f:
-        return [tuple(point) for point in json.load(f)["curve"]]
-
-
-def first(pattern):
-    return sorted(glob.glob(os.path.join(BENCH, pattern)))[0]
-
 
 def trpo_default(seed):
     for pattern in (f"trpo/walker-walk_{seed}.json",
@@ -36,7 +22,7 @@ def trpo_default(seed):
                     f"diagnostics/session17_trpo_seeds/walker-walk_{seed}.json"):
         found = glob.glob(os.path.join(BENCH, pattern))
         if found:
-            return json_curve(found[0])
+            return trpo_curve(found[0])
     raise FileNotFoundError(f"TRPO walker-walk seed {seed}")
 
 
@@ -44,16 +30,16 @@ def trpo_whole_episodes(seed):
     for directory in ("session16_rollout_layout", "session21_closest_copy"):
         path = os.path.join(BENCH, "diagnostics", directory, "trpo_n_steps_2000", f"walker-walk_{seed}.json")
         if os.path.exists(path):
-            return json_curve(path)
+            return trpo_curve(path)
     raise FileNotFoundError(f"TRPO n_steps 2000 walker-walk seed {seed}")
 
 
 LEARNERS = {
-    "DMC_NPG": lambda s: npg_launch_curve(
-        os.path.join(BENCH, "diagnostics", "session20_seeds", "npg", f"walker-walk_{s}", "metrics.csv")),
-    "closest copy, whole episodes": lambda s: npg_launch_curve(
-        os.path.join(HERE, "npg", f"walker-walk_{s}", "metrics.csv")),
-    "closest copy, 2,048-step rollouts": lambda s: json_curve(
+    "DMC_NPG": lambda s: npg_curve(
+        os.path.join(BENCH, "diagnostics", "session20_seeds", "npg", f"walker-walk_{s}")),
+    "closest copy, whole episodes": lambda s: npg_curve(os.path.join(HERE, "npg", f"walker-walk_{s}")),
+    # npg_rollout.py writes the TRPO JSON's layout ({"curve": ...}).
+    "closest copy, 2,048-step rollouts": lambda s: trpo_curve(
         os.path.join(HERE, "npg_rollout_2048", f"walker-walk_{s}_r2048.json")),
     "TRPO, whole episodes (n_steps 2000)": trpo_whole_episodes,
     "TRPO, defaults (2,048-step rollouts)": trpo_default,
@@ -64,14 +50,10 @@ def main():
     figure = Figure(figsize=(6.5, 4.2), layout="tight")
     axis = figure.subplots()
     for name, load in LEARNERS.items():
-        try:
-            curves = [load(s) for s in SEEDS]
-        except FileNotFoundError as missing:
-            print(f"{name}: missing {missing}")
-            continue
-        finals = np.array([c[-1][1] for c in curves])
-        print(f"{name:38s} {' / '.join(f'{v:.0f}' for v in finals)}  "
-              f"mean {finals.mean():.1f} ± {finals.std(ddof=1) / np.sqrt(len(finals)):.1f}")
+        curves = [load(s) for s in SEEDS]
+        finals = [c[-1][1] for c in curves]
+        mean, standard_error = mean_and_standard_error(finals)
+        print(f"{name:38s} {' / '.join(f'{v:.0f}' for v in finals)}  mean {mean:.1f} ± {standard_error:.1f}")
         length = min(len(c) for c in curves)
         points = np.array([c[:length] for c in curves])
         axis.plot(points[0, :, 0], points[:, :, 1].mean(axis=0), marker="o", markersize=3, label=name)
