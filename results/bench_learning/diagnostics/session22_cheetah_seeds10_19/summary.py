@@ -1,0 +1,63 @@
+"""Prints cheetah-run's final deterministic returns over seeds 0-19 for every learner kept
+under results/bench_learning, and each one's ratio to sb3-contrib TRPO's defaults (run from
+anywhere: paths are relative to this file)."""
+
+import glob
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+BENCH = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(BENCH)))  # The repository root.
+from bench.learning import (mean_and_standard_error, npg_curve, ratio_and_standard_error,  # noqa: E402
+                            trpo_curve)
+
+SEEDS = range(20)
+
+
+def find(patterns, seed):
+    for pattern in patterns:
+        found = sorted(glob.glob(os.path.join(BENCH, pattern.format(seed=seed))))
+        if found:
+            return found[0]
+    raise FileNotFoundError(f"cheetah-run seed {seed}: none of {patterns}")
+
+
+# Where each seed's training was kept: session 20 (seeds 0-8), session 21 (9), here (10-19).
+TRPO = ("trpo/cheetah-run_{seed}.json", "diagnostics/session15_npg_variants/bench_seed3/trpo_cheetah-run_{seed}.json",
+        "diagnostics/session17_trpo_seeds/cheetah-run_{seed}.json", "diagnostics/session2*/trpo/cheetah-run_{seed}.json",
+        "diagnostics/session21_seeds10_19/cheetah_seed9/trpo/cheetah-run_{seed}.json")
+DMC_NPG = ("diagnostics/session20_seeds/npg/cheetah-run_{seed}",
+           "diagnostics/session21_seeds10_19/cheetah_seed9/npg/cheetah-run_{seed}",
+           "diagnostics/session22_cheetah_seeds10_19/npg/cheetah-run_{seed}")
+CLOSEST_COPY = ("diagnostics/session22_cheetah_seeds10_19/closest_copy/cheetah-run_{seed}",)
+
+
+def finals(load, patterns, seeds):
+    return [load(find(patterns, seed))[-1][1] for seed in seeds]
+
+
+def main():
+    trpo = finals(trpo_curve, TRPO, SEEDS)
+    learners = {"DMC_NPG": DMC_NPG}
+    if glob.glob(os.path.join(BENCH, CLOSEST_COPY[0].format(seed="*"))):
+        learners["closest copy of TRPO"] = CLOSEST_COPY
+    for seeds, label in ((range(10), "seeds 0-9"), (range(10, 20), "seeds 10-19"), (SEEDS, "seeds 0-19")):
+        reference = [trpo[s] for s in seeds]
+        print(f"{label}: TRPO {'%.1f ± %.1f' % mean_and_standard_error(reference)}")
+        for name, patterns in learners.items():
+            values = finals(npg_curve, patterns, seeds)
+            mean, error = mean_and_standard_error(values)
+            ratio, ratio_error = ratio_and_standard_error(values, reference)
+            difference_error = np.hypot(error, mean_and_standard_error(reference)[1])
+            print(f"  {name:22s} {mean:.1f} ± {error:.1f}; ratio {ratio:.2f} ± {ratio_error:.2f}; "
+                  f"difference {mean - np.mean(reference):.1f} ± {difference_error:.1f}")
+    print("TRPO", " / ".join(f"{v:.0f}" for v in trpo))
+    for name, patterns in learners.items():
+        print(name, " / ".join(f"{v:.0f}" for v in finals(npg_curve, patterns, SEEDS)))
+
+
+if __name__ == "__main__":
+    main()
