@@ -35,6 +35,7 @@ DMC_NPG = ("diagnostics/session20_seeds/npg/cheetah-run_{seed}",
            "diagnostics/session21_seeds10_19/cheetah_seed9/npg/cheetah-run_{seed}",
            "diagnostics/session22_cheetah_seeds10_19/npg/cheetah-run_{seed}")
 CLOSEST_COPY = ("diagnostics/session22_cheetah_seeds10_19/closest_copy/cheetah-run_{seed}",)
+CLOSEST_COPY_2048 = ("diagnostics/session22_cheetah_seeds10_19/closest_copy_r2048/cheetah-run_{seed}_r2048.json",)
 TRPO_WHOLE_EPISODES = ("diagnostics/session16_rollout_layout/trpo_n_steps_2000/cheetah-run_{seed}.json",
                        "diagnostics/session22_cheetah_seeds10_19/trpo_n_steps_2000/cheetah-run_{seed}.json")
 
@@ -62,6 +63,8 @@ def plot(learners):
 def main():
     trpo = finals(trpo_curve, TRPO, SEEDS)
     learners = {"DMC_NPG": (npg_curve, DMC_NPG), "closest copy of TRPO": (npg_curve, CLOSEST_COPY),
+                # npg_rollout.py writes the TRPO JSON's layout ({"curve": ...}).
+                "closest copy, 2,048-step rollouts": (trpo_curve, CLOSEST_COPY_2048),
                 "TRPO, n_steps 2000": (trpo_curve, TRPO_WHOLE_EPISODES)}
     for seeds, label in ((range(10), "seeds 0-9"), (range(10, 20), "seeds 10-19"), (SEEDS, "seeds 0-19")):
         reference = [trpo[s] for s in seeds]
@@ -71,7 +74,7 @@ def main():
             mean, error = mean_and_standard_error(values)
             ratio, ratio_error = ratio_and_standard_error(values, reference)
             difference_error = np.hypot(error, mean_and_standard_error(reference)[1])
-            print(f"  {name:22s} {mean:.1f} ± {error:.1f}; ratio {ratio:.2f} ± {ratio_error:.2f}; "
+            print(f"  {name:34s} {mean:.1f} ± {error:.1f}; ratio {ratio:.2f} ± {ratio_error:.2f}; "
                   f"difference {mean - np.mean(reference):.1f} ± {difference_error:.1f}")
     print("TRPO", " / ".join(f"{v:.0f}" for v in trpo))
     for name, (load, patterns) in learners.items():
