@@ -27,7 +27,8 @@ def find(patterns, seed):
     raise FileNotFoundError(f"cheetah-run seed {seed}: none of {patterns}")
 
 
-# Where each seed's training was kept: session 20 (seeds 0-8), session 21 (9), here (10-19).
+# Where each seed's training was kept: TRPO's defaults and DMC_NPG from sessions 11-21 (seeds
+# 0-9) and here (10-19); the other learners here (TRPO on whole episodes: seeds 0-3 in session 16).
 TRPO = ("trpo/cheetah-run_{seed}.json", "diagnostics/session15_npg_variants/bench_seed3/trpo_cheetah-run_{seed}.json",
         "diagnostics/session17_trpo_seeds/cheetah-run_{seed}.json", "diagnostics/session2*/trpo/cheetah-run_{seed}.json",
         "diagnostics/session21_seeds10_19/cheetah_seed9/trpo/cheetah-run_{seed}.json")
@@ -40,17 +41,17 @@ TRPO_WHOLE_EPISODES = ("diagnostics/session16_rollout_layout/trpo_n_steps_2000/c
                        "diagnostics/session22_cheetah_seeds10_19/trpo_n_steps_2000/cheetah-run_{seed}.json")
 
 
-def finals(load, patterns, seeds):
-    return [load(find(patterns, seed))[-1][1] for seed in seeds]
+def curves(load, patterns):
+    """Each seed's [(env_steps, return), ...]."""
+    return [load(find(patterns, seed)) for seed in SEEDS]
 
 
-def plot(learners):
+def plot(learner_curves):
     figure = Figure(figsize=(6.5, 4.2), layout="tight")
     axis = figure.subplots()
-    for name, (load, patterns) in learners.items():
-        curves = [load(find(patterns, seed)) for seed in SEEDS]
-        length = min(len(c) for c in curves)
-        points = np.array([c[:length] for c in curves])
+    for name, runs in learner_curves.items():
+        length = min(len(c) for c in runs)
+        points = np.array([c[:length] for c in runs])
         axis.plot(points[0, :, 0], points[:, :, 1].mean(axis=0), marker="o", markersize=3, label=name)
     axis.set_title(f"cheetah-run, mean deterministic return over {len(SEEDS)} seeds")
     axis.set_xlabel("environment steps")
@@ -61,25 +62,31 @@ def plot(learners):
 
 
 def main():
-    trpo = finals(trpo_curve, TRPO, SEEDS)
-    learners = {"DMC_NPG": (npg_curve, DMC_NPG), "closest copy of TRPO": (npg_curve, CLOSEST_COPY),
-                # npg_rollout.py writes the TRPO JSON's layout ({"curve": ...}).
-                "closest copy, 2,048-step rollouts": (trpo_curve, CLOSEST_COPY_2048),
-                "TRPO, n_steps 2000": (trpo_curve, TRPO_WHOLE_EPISODES)}
+    reference_name = "TRPO, defaults (2,048-step rollouts)"
+    learner_curves = {
+        reference_name: curves(trpo_curve, TRPO),
+        "DMC_NPG": curves(npg_curve, DMC_NPG),
+        "closest copy of TRPO": curves(npg_curve, CLOSEST_COPY),
+        # npg_rollout.py writes the TRPO JSON's layout ({"curve": ...}).
+        "closest copy, 2,048-step rollouts": curves(trpo_curve, CLOSEST_COPY_2048),
+        "TRPO, n_steps 2000": curves(trpo_curve, TRPO_WHOLE_EPISODES),
+    }
+    finals = {name: [c[-1][1] for c in runs] for name, runs in learner_curves.items()}
+    trpo = finals.pop(reference_name)
     for seeds, label in ((range(10), "seeds 0-9"), (range(10, 20), "seeds 10-19"), (SEEDS, "seeds 0-19")):
         reference = [trpo[s] for s in seeds]
-        print(f"{label}: TRPO {'%.1f ± %.1f' % mean_and_standard_error(reference)}")
-        for name, (load, patterns) in learners.items():
-            values = finals(load, patterns, seeds)
+        reference_mean, reference_error = mean_and_standard_error(reference)
+        print(f"{label}: TRPO {reference_mean:.1f} ± {reference_error:.1f}")
+        for name, all_values in finals.items():
+            values = [all_values[s] for s in seeds]
             mean, error = mean_and_standard_error(values)
             ratio, ratio_error = ratio_and_standard_error(values, reference)
-            difference_error = np.hypot(error, mean_and_standard_error(reference)[1])
             print(f"  {name:34s} {mean:.1f} ± {error:.1f}; ratio {ratio:.2f} ± {ratio_error:.2f}; "
-                  f"difference {mean - np.mean(reference):.1f} ± {difference_error:.1f}")
+                  f"difference {mean - reference_mean:.1f} ± {np.hypot(error, reference_error):.1f}")
     print("TRPO", " / ".join(f"{v:.0f}" for v in trpo))
-    for name, (load, patterns) in learners.items():
-        print(name, " / ".join(f"{v:.0f}" for v in finals(load, patterns, SEEDS)))
-    plot({"TRPO, defaults (2,048-step rollouts)": (trpo_curve, TRPO), **learners})
+    for name, values in finals.items():
+        print(name, " / ".join(f"{v:.0f}" for v in values))
+    plot(learner_curves)
 
 
 if __name__ == "__main__":
