@@ -30,6 +30,8 @@ ARM_KP, ARM_KD = 800.0, 10.0
 # Hand yaw the wrist (WRJ1) plus the mount's yaw (ARRy) reach over the workspace.
 YAW_RANGE = (-1.25, 0.9)
 _ROTATION_WEIGHT = 0.3  # metres per radian in the IK error: position comes first.
+# Damped least squares: the damping keeps (J J' + damping) invertible near singularities.
+_IK_DAMPING = 1e-3 * np.eye(6)
 _FINGER_INDEX = {name: index for index, name in enumerate(joints.FINGER_JOINTS)}
 
 
@@ -99,12 +101,15 @@ class ArmIK:
             pos_error = position - data.site_xpos[self._site]
             mujoco.mju_mat2Quat(quat, (target_rotation @ data.site_xmat[self._site].reshape(3, 3).T).ravel())
             mujoco.mju_quat2Vel(rot_error, quat, 1.0)
-            error = np.r_[pos_error, _ROTATION_WEIGHT * rot_error]
+            # np.concatenate, not np.r_: the same array at a fraction of the call's cost, in
+            # a loop that runs hundreds of times per episode.
+            error = np.concatenate((pos_error, _ROTATION_WEIGHT * rot_error))
             if np.linalg.norm(error) < 1e-5:
                 break
             mujoco.mj_jacSite(self._model, data, jac_pos, jac_rot, self._site)
-            jac = np.r_[jac_pos[:, self._dof_adr], _ROTATION_WEIGHT * jac_rot[:, self._dof_adr]]
-            step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), error)
+            jac = np.concatenate(
+                (jac_pos[:, self._dof_adr], _ROTATION_WEIGHT * jac_rot[:, self._dof_adr]))
+            step = jac.T @ np.linalg.solve(jac @ jac.T + _IK_DAMPING, error)
             q = np.clip(q + step, self._range[:, 0], self._range[:, 1])
         return q
 
@@ -143,8 +148,6 @@ def wrist_control(physics, hand, wrist_targets):
     wrist = hand.joints[len(joints.ARM_JOINTS):NUM_PLACEMENT_JOINTS]
     kp = physics.bind(hand.actuators[len(joints.ARM_JOINTS):NUM_PLACEMENT_JOINTS]).gainprm[:, 0]
     return np.asarray(wrist_targets) + physics.data.qfrc_bias[physics.bind(wrist).dofadr] / kp
-
-
 
 
 class TopGrasp(NamedTuple):
