@@ -132,13 +132,18 @@ def settings() -> dict:
             "eval_episodes": _EVAL_EPISODES.value, "trpo_kwargs": json.loads(_TRPO_KWARGS.value)}
 
 
-def main(argv):
-    del argv
+def train(model_class=TRPO, prepare=None, extra=None) -> dict:
+    """Trains ``model_class`` (TRPO or a subclass) as the flags say and writes the JSON result.
+
+    ``prepare(model)`` runs before training; ``extra`` is merged into the result.
+    """
     domain, task = _TASK.value.split("-", 1)
     torch.set_num_threads(1)  # 64-64 nets; bench.learning runs two trainings on a 2-core machine.
     kwargs = dict(policy_kwargs=dict(net_arch=NET_ARCH), **json.loads(_TRPO_KWARGS.value))
-    model = TRPO("MlpPolicy", SuiteEnv(domain, task, _SEED.value), seed=_SEED.value, device="cpu",
-                 **kwargs)
+    model = model_class("MlpPolicy", SuiteEnv(domain, task, _SEED.value), seed=_SEED.value,
+                        device="cpu", **kwargs)
+    if prepare is not None:
+        prepare(model)
     budget = _ENV_STEPS.value // model.n_steps * model.n_steps  # learn() would finish a started rollout.
     if budget < model.n_steps:
         raise app.UsageError(f"--env_steps={_ENV_STEPS.value} is less than one rollout ({model.n_steps})")
@@ -153,11 +158,18 @@ def main(argv):
     result = {"task": _TASK.value, "seed": _SEED.value, "settings": settings(),
               "env_steps": model.num_timesteps, "curve": callback.curve,
               "final_return": callback.curve[-1][1], "trpo_kwargs": kwargs,
-              "train_stats": train_stats.stats, "wall_seconds": time.perf_counter() - start}
+              "train_stats": train_stats.stats, "wall_seconds": time.perf_counter() - start,
+              **(extra or {})}
     with open(_OUT.value + ".tmp", "w") as f:
         json.dump(result, f, indent=2)
     os.replace(_OUT.value + ".tmp", _OUT.value)
     print(json.dumps({"final_return": result["final_return"], "env_steps": result["env_steps"]}))
+    return result
+
+
+def main(argv):
+    del argv
+    train()
 
 
 if __name__ == "__main__":

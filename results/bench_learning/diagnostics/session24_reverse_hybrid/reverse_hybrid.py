@@ -17,11 +17,8 @@ TRPO's defaults on the same seed.
         --task=cheetah-run --seed=0 --out=/tmp/hybrid/cheetah-run_0.json
 """
 
-import functools
-import json
 import os
 import sys
-import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "../../../../bench"))
 import trpo_reference as ref  # noqa: E402  (sets MUJOCO_GL before dm_control loads)
@@ -101,29 +98,9 @@ class OurCollectionTRPO(TRPO):
 
 def main(argv):
     del argv
-    domain, task = ref._TASK.value.split("-", 1)
-    torch.set_num_threads(1)
-    kwargs = dict(policy_kwargs=dict(net_arch=ref.NET_ARCH), **json.loads(ref._TRPO_KWARGS.value))
-    model = OurCollectionTRPO("MlpPolicy", ref.SuiteEnv(domain, task, ref._SEED.value),
-                              seed=ref._SEED.value, device="cpu", **kwargs)
-    model.setup_our_collection(ref._TASK.value, ref._SEED.value)
-    budget = ref._ENV_STEPS.value // model.n_steps * model.n_steps
-    run_evaluation = functools.partial(
-        ref.evaluate, domain=domain, task=task, seed=ref._SEED.value, episodes=ref._EVAL_EPISODES.value)
-    callback = ref.PeriodicEvaluation(ref._EVAL_EVERY.value, run_evaluation)
-    train_stats = ref.TrainStats()
-    start = time.perf_counter()
-    model.learn(total_timesteps=budget, callback=[callback, train_stats])
-    if not callback.curve or callback.curve[-1][0] != model.num_timesteps:
-        callback.curve.append([model.num_timesteps, run_evaluation(model)])
-    result = {"task": ref._TASK.value, "seed": ref._SEED.value, "settings": ref.settings(),
-              "collection": "tdrl_suite (reverse hybrid)", "env_steps": model.num_timesteps,
-              "curve": callback.curve, "final_return": callback.curve[-1][1], "trpo_kwargs": kwargs,
-              "train_stats": train_stats.stats, "wall_seconds": time.perf_counter() - start}
-    with open(ref._OUT.value + ".tmp", "w") as f:
-        json.dump(result, f, indent=2)
-    os.replace(ref._OUT.value + ".tmp", ref._OUT.value)
-    print(json.dumps({"final_return": result["final_return"], "env_steps": result["env_steps"]}))
+    ref.train(OurCollectionTRPO,
+              prepare=lambda model: model.setup_our_collection(ref._TASK.value, ref._SEED.value),
+              extra={"collection": "tdrl_suite (reverse hybrid)"})
 
 
 if __name__ == "__main__":
