@@ -9,8 +9,6 @@ import csv
 import math
 import os
 
-from tensorboardX import SummaryWriter
-
 from tdrl_suite import atomic
 
 METRICS_FILE = "metrics.csv"
@@ -47,6 +45,10 @@ class MetricsWriter:
         if new:
             self._writer.writeheader()
             self._file.flush()
+        # Imported here: it takes about as long as the rest of run_experiment's imports,
+        # and the commands that only read runs (evaluate, report, ship) never write metrics.
+        from tensorboardX import SummaryWriter
+
         self._tensorboard = SummaryWriter(
             os.path.join(workdir, TENSORBOARD_DIR), purge_step=resume_iteration + 1
         )
