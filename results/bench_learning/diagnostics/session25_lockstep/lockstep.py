@@ -11,6 +11,8 @@ critic settings, value inputs without time features) from sb3's policy of that m
 - the NPG learner's value function (and its Adam state) evolves on its own from the same
   initial weights, fitted on the same batches (``--sync_value`` instead copies sb3's value
   weights in before every update, which leaves only GAE and the step to compare);
+- ``--learner=dmc_npg`` gives this NPG ``DMC_NPG``'s settings instead (as ``launch.run``
+  trains it on dm_control tasks), with its own value function's initial weights;
 - ``--drive=ours`` swaps the roles: the NPG learner's updated policy is copied into sb3's
   after each update, so it collects the next rollout and is the one evaluated (on TRPO's
   evaluation episodes), with sb3's initial weights; sb3's learner shadows it.
@@ -69,12 +71,23 @@ def _value_features_without_time(observations, horizon, clip):
     return jnp.clip(observations, -clip, clip)
 
 
-networks_lib.value_features = _value_features_without_time
-networks_lib.value_feature_size = lambda observation_size: observation_size
+def _drop_time_features():
+    """Before any learner is built: this NPG's value inputs become the observation alone."""
+    networks_lib.value_features = _value_features_without_time
+    networks_lib.value_feature_size = lambda observation_size: observation_size
+
 
 CLOSEST_COPY = dataclasses.replace(
     config_lib.DMC_NPG, max_episode_steps=HORIZON, cg_iterations=15, line_search_steps=10,
     max_kl_factor=0.5, observation_clip=1e6, scale_value_targets=False)
+# launch.run's dm_control learner as it stands (time features in the value inputs, clipped at
+# +-10, targets rescaled to the returns' RMS, 10 CG steps, no line search).
+LEARNERS = {"closest_copy": CLOSEST_COPY,
+            "dmc_npg": dataclasses.replace(config_lib.DMC_NPG, max_episode_steps=HORIZON)}
+_LEARNER = flags.DEFINE_enum(
+    "learner", "closest_copy", list(LEARNERS),
+    "This NPG's settings: the closest copy of TRPO, or DMC_NPG as launch.run trains it (its "
+    "value function then keeps its own initial weights: its inputs include time features).")
 
 
 def _linears(sequential):
@@ -96,25 +109,29 @@ def policy_from_sb3(sb3_policy, params):
     return {"params": p}
 
 
-def policy_into_sb3(params, sb3_policy):
+def _into_sb3(params, layers, names):
+    """Dense parameters into torch Linear layers (which store W transposed)."""
     p = params["params"]
     with torch.no_grad():
-        for i, layer in enumerate(_linears(sb3_policy.mlp_extractor.policy_net)):
-            layer.weight.copy_(torch.tensor(np.asarray(p[f"hidden_{i}"]["kernel"]).T))
-            layer.bias.copy_(torch.tensor(np.asarray(p[f"hidden_{i}"]["bias"])))
-        sb3_policy.action_net.weight.copy_(torch.tensor(np.asarray(p["mean"]["kernel"]).T))
-        sb3_policy.action_net.bias.copy_(torch.tensor(np.asarray(p["mean"]["bias"])))
-        sb3_policy.log_std.copy_(torch.tensor(np.asarray(p["log_std"])))
+        for layer, name in zip(layers, names, strict=True):
+            layer.weight.copy_(torch.tensor(np.asarray(p[name]["kernel"]).T))
+            layer.bias.copy_(torch.tensor(np.asarray(p[name]["bias"])))
+
+
+def _hidden_names(layers):
+    return [f"hidden_{i}" for i in range(len(layers))]
+
+
+def policy_into_sb3(params, sb3_policy):
+    hidden = _linears(sb3_policy.mlp_extractor.policy_net)
+    _into_sb3(params, hidden + [sb3_policy.action_net], _hidden_names(hidden) + ["mean"])
+    with torch.no_grad():
+        sb3_policy.log_std.copy_(torch.tensor(np.asarray(params["params"]["log_std"])))
 
 
 def value_into_sb3(params, sb3_policy):
-    p = params["params"]
-    with torch.no_grad():
-        for i, layer in enumerate(_linears(sb3_policy.mlp_extractor.value_net)):
-            layer.weight.copy_(torch.tensor(np.asarray(p[f"hidden_{i}"]["kernel"]).T))
-            layer.bias.copy_(torch.tensor(np.asarray(p[f"hidden_{i}"]["bias"])))
-        sb3_policy.value_net.weight.copy_(torch.tensor(np.asarray(p["value"]["kernel"]).T))
-        sb3_policy.value_net.bias.copy_(torch.tensor(np.asarray(p["value"]["bias"])))
+    hidden = _linears(sb3_policy.mlp_extractor.value_net)
+    _into_sb3(params, hidden + [sb3_policy.value_net], _hidden_names(hidden) + ["value"])
 
 
 def value_from_sb3(sb3_policy, params):
@@ -161,17 +178,25 @@ class LockstepTRPO(reverse_hybrid.OurCollectionTRPO):
         self.setup_our_collection(task, seed)
         self._our_env = Recorder(self._our_env)
         self._log = log
-        builder = builder_lib.NPGBuilder(CLOSEST_COPY)
+        self._config = LEARNERS[_LEARNER.value]
+        shared_value = _LEARNER.value == "closest_copy"  # Same value inputs as sb3's critic.
+        if shared_value:
+            _drop_time_features()
+        elif _SYNC_VALUE.value:
+            raise app.UsageError("--sync_value needs --learner=closest_copy (the same value inputs)")
+        builder = builder_lib.NPGBuilder(self._config)
         env = self._our_env
         self._networks = builder.make_networks(*builder_lib.policy_sizes(env))
         self._learner = builder.make_learner(self._networks, seed)
         state = self._learner.state
         if _INIT.value == "ours":
             policy_into_sb3(state.policy_params, self.policy)
-            value_into_sb3(state.value_params, self.policy)
-        self._learner._state = state._replace(
-            policy_params=policy_from_sb3(self.policy, state.policy_params),
-            value_params=value_from_sb3(self.policy, state.value_params))
+            if shared_value:
+                value_into_sb3(state.value_params, self.policy)
+        state = state._replace(policy_params=policy_from_sb3(self.policy, state.policy_params))
+        if shared_value:
+            state = state._replace(value_params=value_from_sb3(self.policy, state.value_params))
+        self._learner._state = state
         self._t_in_episode = 0
 
     def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps):
@@ -220,10 +245,11 @@ class LockstepTRPO(reverse_hybrid.OurCollectionTRPO):
         learner._state = state._replace(policy_params=policy_before)
         # This learner's advantages, as its update computes them (no normalisation of inputs).
         values = self._networks.value.apply(
-            state.value_params, networks_lib.value_features(jnp.asarray(batch.observations), HORIZON, 1e6))
+            state.value_params, networks_lib.value_features(
+                jnp.asarray(batch.observations), HORIZON, self._config.observation_clip))
         advantages = np.asarray(natural_gradient.generalized_advantages(
-            batch.rewards, values, batch.mask, batch.terminated, CLOSEST_COPY.discount,
-            CLOSEST_COPY.gae_lambda))[order]
+            batch.rewards, values, batch.mask, batch.terminated, self._config.discount,
+            self._config.gae_lambda))[order]
         ours_values = np.asarray(values)[order]
         sb3_advantages = self.rollout_buffer.advantages[:, 0]
         sb3_values = self.rollout_buffer.values[:, 0]
@@ -255,7 +281,8 @@ def main(argv):
     ref.train(LockstepTRPO,
               prepare=lambda model: model.setup_lockstep(ref._TASK.value, ref._SEED.value, log),
               extra={"collection": "tdrl_suite (reverse hybrid)", "lockstep": log,
-                     "sync_value": _SYNC_VALUE.value, "drive": _DRIVE.value, "init": _INIT.value})
+                     "sync_value": _SYNC_VALUE.value, "drive": _DRIVE.value, "init": _INIT.value,
+                     "learner": _LEARNER.value})
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from bench.learning import mean_and_standard_error, trpo_curve  # noqa: E402  (p
 RUNS = {
     "drive_ours": "this NPG driving, from sb3's initial weights",
     "drive_ours_init_ours": "this NPG driving, from its own initial weights",
+    "drive_ours_dmc_npg": "DMC_NPG's settings driving, from sb3's initial policy weights",
     "drive_sb3": "sb3's TRPO driving (the reverse hybrid), NPG shadowing",
 }
 HYBRID = os.path.join(os.path.dirname(HERE), "session24_reverse_hybrid", "cheetah-run_{seed}.json")
@@ -62,6 +63,10 @@ def main():
             row(f"reverse hybrid, seeds {', '.join(map(str, hybrid))}",
                 [trpo_curve(HYBRID.format(seed=s))[-1][1] for s in hybrid], None)
             row(f"lockstep run, same seeds", [runs[s]["final_return"] for s in hybrid], None)
+        if directory != "drive_ours":
+            closest = load("drive_ours")
+            row("closest copy driving from sb3's weights, same seeds",
+                [closest[s]["final_return"] for s in seeds], None)
         row("closest copy, 2,048-step rollouts (its own initial weights)",
             [trpo_curve(session22.find(session22.CLOSEST_COPY_2048, s))[-1][1] for s in seeds], None)
         for start, end in STRETCHES:
