@@ -13,6 +13,7 @@ critic settings, value inputs without time features) from sb3's policy of that m
   weights in before every update, which leaves only GAE and the step to compare);
 - ``--learner=dmc_npg`` gives this NPG ``DMC_NPG``'s settings instead (as ``launch.run``
   trains it on dm_control tasks), with its own value function's initial weights;
+  ``--override`` and ``--notime_features`` change single settings of it;
 - ``--drive=ours`` swaps the roles: the NPG learner's updated policy is copied into sb3's
   after each update, so it collects the next rollout and is the one evaluated (on TRPO's
   evaluation episodes), with sb3's initial weights; sb3's learner shadows it.
@@ -37,7 +38,6 @@ sys.path.insert(0, os.path.join(HERE, "../session24_reverse_hybrid"))
 import trpo_reference as ref  # noqa: E402  (sets MUJOCO_GL before dm_control loads)
 import reverse_hybrid  # noqa: E402
 
-import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
@@ -84,10 +84,27 @@ CLOSEST_COPY = dataclasses.replace(
 # +-10, targets rescaled to the returns' RMS, 10 CG steps, no line search).
 LEARNERS = {"closest_copy": CLOSEST_COPY,
             "dmc_npg": dataclasses.replace(config_lib.DMC_NPG, max_episode_steps=HORIZON)}
+_OVERRIDES = flags.DEFINE_list(
+    "override", [], "NPGConfig fields over the learner's settings, as name=value (e.g. "
+    "observation_clip=1e6,scale_value_targets=False).")
+_TIME_FEATURES = flags.DEFINE_bool(
+    "time_features", None, "Value inputs with time features (default: the learner's; the "
+    "closest copy has none, DMC_NPG has them).")
 _LEARNER = flags.DEFINE_enum(
     "learner", "closest_copy", list(LEARNERS),
     "This NPG's settings: the closest copy of TRPO, or DMC_NPG as launch.run trains it (its "
     "value function then keeps its own initial weights: its inputs include time features).")
+
+
+def _learner_config():
+    """The learner's settings with ``--override`` applied (booleans as True / False)."""
+    config = LEARNERS[_LEARNER.value]
+    changes = {}
+    for item in _OVERRIDES.value:
+        name, _, text = item.partition("=")
+        default = getattr(config, name)
+        changes[name] = text == "True" if isinstance(default, bool) else type(default)(text)
+    return dataclasses.replace(config, **changes)
 
 
 def _linears(sequential):
@@ -178,9 +195,12 @@ class LockstepTRPO(reverse_hybrid.OurCollectionTRPO):
         self.setup_our_collection(task, seed)
         self._our_env = Recorder(self._our_env)
         self._log = log
-        self._config = LEARNERS[_LEARNER.value]
+        self._config = _learner_config()
         shared_value = _LEARNER.value == "closest_copy"  # Same value inputs as sb3's critic.
-        if shared_value:
+        time_features = _TIME_FEATURES.value if _TIME_FEATURES.value is not None else not shared_value
+        if shared_value and time_features:
+            raise app.UsageError("the closest copy's value function is sb3's: no time features")
+        if not time_features:
             _drop_time_features()
         elif _SYNC_VALUE.value:
             raise app.UsageError("--sync_value needs --learner=closest_copy (the same value inputs)")
@@ -282,7 +302,8 @@ def main(argv):
               prepare=lambda model: model.setup_lockstep(ref._TASK.value, ref._SEED.value, log),
               extra={"collection": "tdrl_suite (reverse hybrid)", "lockstep": log,
                      "sync_value": _SYNC_VALUE.value, "drive": _DRIVE.value, "init": _INIT.value,
-                     "learner": _LEARNER.value})
+                     "learner": _LEARNER.value,
+                     "override": _OVERRIDES.value, "time_features": _TIME_FEATURES.value})
 
 
 if __name__ == "__main__":

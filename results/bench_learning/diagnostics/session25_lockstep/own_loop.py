@@ -12,7 +12,6 @@ environment and noise streams: what is left to differ is floating-point detail.
     PYTHONPATH=. .venv-bench/bin/python results/bench_learning/diagnostics/session25_lockstep/own_loop.py SEED OUT
 """
 
-import dataclasses
 import json
 import os
 import runpy
@@ -20,16 +19,15 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "../../../../bench"))
+import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 seed, out = int(sys.argv[1]), sys.argv[2]
 import trpo_reference as ref  # noqa: E402  (SuiteEnv, the evaluation seed stream)
 from tdrl_suite.agents.npg import acting, learning  # noqa: E402
-from tdrl_suite.agents.npg import config as config_lib  # noqa: E402
 from tdrl_suite.agents.npg import networks as networks_lib  # noqa: E402
 
-networks_lib.value_features = lambda observations, horizon, clip: __import__("jax").numpy.clip(
-    observations, -clip, clip)
+networks_lib.value_features = lambda observations, horizon, clip: jnp.clip(observations, -clip, clip)
 networks_lib.value_feature_size = lambda observation_size: observation_size
 
 updates = []  # Each update's KL, to set beside the lockstep's "ours_kl".
