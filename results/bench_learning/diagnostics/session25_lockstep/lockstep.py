@@ -116,14 +116,20 @@ def _dense(layer):
             "bias": jnp.asarray(layer.bias.detach().numpy())}
 
 
+def _from_sb3(params, layers, names):
+    """``params`` with the named Dense layers replaced by torch Linear layers' weights."""
+    p = dict(params["params"])
+    for layer, name in zip(layers, names, strict=True):
+        p[name] = _dense(layer)
+    return {"params": p}
+
+
 def policy_from_sb3(sb3_policy, params):
     """sb3's actor weights in this repository's policy parameters (input standardisation kept)."""
-    p = dict(params["params"])
-    for i, layer in enumerate(_linears(sb3_policy.mlp_extractor.policy_net)):
-        p[f"hidden_{i}"] = _dense(layer)
-    p["mean"] = _dense(sb3_policy.action_net)
-    p["log_std"] = jnp.asarray(sb3_policy.log_std.detach().numpy())
-    return {"params": p}
+    hidden = _linears(sb3_policy.mlp_extractor.policy_net)
+    params = _from_sb3(params, hidden + [sb3_policy.action_net], _hidden_names(hidden) + ["mean"])
+    params["params"]["log_std"] = jnp.asarray(sb3_policy.log_std.detach().numpy())
+    return params
 
 
 def _into_sb3(params, layers, names):
@@ -152,11 +158,8 @@ def value_into_sb3(params, sb3_policy):
 
 
 def value_from_sb3(sb3_policy, params):
-    p = dict(params["params"])
-    for i, layer in enumerate(_linears(sb3_policy.mlp_extractor.value_net)):
-        p[f"hidden_{i}"] = _dense(layer)
-    p["value"] = _dense(sb3_policy.value_net)
-    return {"params": p}
+    hidden = _linears(sb3_policy.mlp_extractor.value_net)
+    return _from_sb3(params, hidden + [sb3_policy.value_net], _hidden_names(hidden) + ["value"])
 
 
 def actor_vector(params):
@@ -200,13 +203,12 @@ class LockstepTRPO(reverse_hybrid.OurCollectionTRPO):
         time_features = _TIME_FEATURES.value if _TIME_FEATURES.value is not None else not shared_value
         if shared_value and time_features:
             raise app.UsageError("the closest copy's value function is sb3's: no time features")
+        if _SYNC_VALUE.value and not shared_value:
+            raise app.UsageError("--sync_value needs --learner=closest_copy (the same value inputs)")
         if not time_features:
             _drop_time_features()
-        elif _SYNC_VALUE.value:
-            raise app.UsageError("--sync_value needs --learner=closest_copy (the same value inputs)")
         builder = builder_lib.NPGBuilder(self._config)
-        env = self._our_env
-        self._networks = builder.make_networks(*builder_lib.policy_sizes(env))
+        self._networks = builder.make_networks(*builder_lib.policy_sizes(self._our_env))
         self._learner = builder.make_learner(self._networks, seed)
         state = self._learner.state
         if _INIT.value == "ours":

@@ -12,24 +12,24 @@ environment and noise streams: what is left to differ is floating-point detail.
     PYTHONPATH=. .venv-bench/bin/python results/bench_learning/diagnostics/session25_lockstep/own_loop.py SEED OUT
 """
 
+import dataclasses
 import json
 import os
 import runpy
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "../../../../bench"))
-import jax.numpy as jnp  # noqa: E402
+sys.path.insert(0, HERE)
+import lockstep  # noqa: E402  (also puts bench/ on the path: trpo_reference)
+
+import jax  # noqa: E402
 import numpy as np  # noqa: E402
+import trpo_reference as ref  # noqa: E402
+from tdrl_suite.agents.npg import acting, learning  # noqa: E402
+from tdrl_suite.agents.npg import config as config_lib  # noqa: E402
 
 seed, out = int(sys.argv[1]), sys.argv[2]
-import trpo_reference as ref  # noqa: E402  (SuiteEnv, the evaluation seed stream)
-from tdrl_suite.agents.npg import acting, learning  # noqa: E402
-from tdrl_suite.agents.npg import networks as networks_lib  # noqa: E402
-
-networks_lib.value_features = lambda observations, horizon, clip: jnp.clip(observations, -clip, clip)
-networks_lib.value_feature_size = lambda observation_size: observation_size
-
+lockstep._drop_time_features()
 updates = []  # Each update's KL, to set beside the lockstep's "ours_kl".
 _step = learning.NPGLearner.step
 
@@ -40,27 +40,29 @@ def _recording_step(self, batch):
     return metrics
 
 
+class DeterministicPolicy:
+    """The policy's mean, clipped, behind sb3's ``predict`` (what ``ref.evaluate`` calls)."""
+
+    def __init__(self, params):
+        self._params = jax.tree.map(np.asarray, params)
+
+    def predict(self, observation, deterministic=True):
+        mean, _ = acting.policy_forward(self._params, observation.astype(np.float32))
+        return np.clip(mean, -1.0, 1.0), None
+
+
 learning.NPGLearner.step = _recording_step
-sys.argv = ["npg_rollout.py", "cheetah-run", str(seed), "2048", out, "observation_clip=1000000.0",
-            "scale_value_targets=False", "cg_iterations=15", "line_search_steps=10", "max_kl_factor=0.5"]
+# npg_rollout.py starts from DMC_NPG: pass it the fields where the closest copy differs.
+overrides = [f"{field.name}={getattr(lockstep.CLOSEST_COPY, field.name)}"
+             for field in dataclasses.fields(config_lib.NPGConfig)
+             if getattr(lockstep.CLOSEST_COPY, field.name) != getattr(config_lib.DMC_NPG, field.name)
+             and field.name != "max_episode_steps"]
+sys.argv = ["npg_rollout.py", "cheetah-run", str(seed), "2048", out, *overrides]
 scope = runpy.run_path(os.path.join(HERE, "../session16_rollout_layout/npg_rollout.py"), run_name="__main__")
 
-params = scope["learner"].get_variables(["policy"])[0]
-params = {"params": {k: np.asarray(v) if not isinstance(v, dict) else {a: np.asarray(b) for a, b in v.items()}
-                     for k, v in params["params"].items()}}
-evaluation_seed = int(np.random.SeedSequence([seed, ref.EVALUATION_STREAM]).generate_state(1)[0])
-env = ref.SuiteEnv("cheetah", "run", evaluation_seed)
-returns = []
-for _ in range(10):
-    observation, _ = env.reset()
-    total, done = 0.0, False
-    while not done:
-        mean, _ = acting.policy_forward(params, observation.astype(np.float32))
-        observation, reward, terminated, truncated, _ = env.step(np.clip(mean, -1.0, 1.0))
-        total, done = total + reward, terminated or truncated
-    returns.append(total)
+policy = DeterministicPolicy(scope["learner"].get_variables(["policy"])[0])
 result = json.load(open(out))
-result["final_return_trpo_episodes"] = float(np.mean(returns))
+result["final_return_trpo_episodes"] = ref.evaluate(policy, "cheetah", "run", seed, episodes=10)
 result["updates"] = updates
 with open(out, "w") as f:
     json.dump(result, f)
