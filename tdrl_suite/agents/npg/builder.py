@@ -27,6 +27,7 @@ class NPGBuilder:
             value_hidden_sizes=c.value_hidden_sizes,
             init_log_std=c.init_log_std,
             last_layer_scale=c.last_layer_scale,
+            value_time_features=c.value_time_features,
         )
 
     def make_learner(

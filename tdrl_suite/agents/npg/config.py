@@ -35,7 +35,10 @@ class NPGConfig:
       value_learning_rate: Adam learning rate of the value fit.
       value_batch_size: minibatch size of the value fit.
       value_epochs: passes over the batch in the value fit.
-      observation_clip: value-function inputs are clipped to +-observation_clip.
+      observation_clip: value-function inputs are clipped to +-observation_clip (inf:
+        unclipped, as sb3-contrib's TRPO reads them).
+      value_time_features: the value function also reads t, t^2, t^3 (t = step / horizon),
+        as mjrl's does (False: the observation alone, as sb3-contrib's TRPO's).
       value_targets: what the value function is fitted to: 'monte_carlo', the discounted
         rewards-to-go within each episode (mjrl), or 'lambda_return', GAE's advantages plus
         the values they were computed from (TRPO's and PPO's; bootstrapped, so less noisy).
@@ -90,6 +93,7 @@ class NPGConfig:
     value_batch_size: int = 64
     value_epochs: int = 2
     observation_clip: float = 10.0
+    value_time_features: bool = True
     scale_value_targets: bool = True
     value_targets: str = "monte_carlo"
     normalize_observations: bool = False

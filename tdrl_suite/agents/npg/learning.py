@@ -236,6 +236,7 @@ def make_update(
 ):
     """Builds the update: (state, batch arrays, demo arrays, demo_weight, max_kl) -> (state, metrics)."""
     value = networks.value
+    time_features = networks.value_time_features
     c = config
     policy_step = make_policy_step(networks.policy, config)
 
@@ -319,11 +320,12 @@ def make_update(
             # fit moves it to the merged ones, which the next update reads it with.
             features, fit_features = (
                 networks_lib.value_features((observations - s.mean) / _statistics_std(s),
-                                            c.horizon, c.observation_clip)
+                                            c.horizon, c.observation_clip, time_features)
                 for s in (statistics, merged))
             statistics = merged
         else:
-            features = networks_lib.value_features(observations, c.horizon, c.observation_clip)
+            features = networks_lib.value_features(
+                observations, c.horizon, c.observation_clip, time_features)
             fit_features = features
         values = value.apply(state.value_params, features)
         raw_advantages = generalized_advantages(

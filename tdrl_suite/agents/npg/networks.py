@@ -76,6 +76,7 @@ class NPGNetworks(NamedTuple):
     value: ValueNetwork
     observation_size: int
     action_size: int
+    value_time_features: bool = True
 
 
 def make_networks(
@@ -85,6 +86,7 @@ def make_networks(
     value_hidden_sizes: Sequence[int] = (64, 64),
     init_log_std: float = 0.0,
     last_layer_scale: float = 0.01,
+    value_time_features: bool = True,
 ) -> NPGNetworks:
     if observation_size <= 0 or action_size <= 0:
         raise ValueError(
@@ -98,24 +100,27 @@ def make_networks(
         value=ValueNetwork(tuple(value_hidden_sizes)),
         observation_size=observation_size,
         action_size=action_size,
+        value_time_features=value_time_features,
     )
 
 
-def value_features(observations, horizon: int, clip: float):
-    """mjrl's value inputs: clipped observations plus t, t^2, t^3 (t = step / horizon).
+def value_features(observations, horizon: int, clip: float, time_features: bool = True):
+    """Value inputs: clipped observations, with ``time_features`` plus mjrl's t, t^2, t^3
+    (t = step / horizon).
 
     ``observations`` is (..., T, D) with the time axis second to last.
     """
+    clipped = jnp.clip(observations, -clip, clip)
+    if not time_features:
+        return clipped
     steps = observations.shape[-2]
     t = jnp.arange(steps, dtype=observations.dtype) / horizon
     t = jnp.broadcast_to(t[:, None], observations.shape[:-1] + (1,))
-    return jnp.concatenate(
-        [jnp.clip(observations, -clip, clip), t, t**2, t**3], axis=-1
-    )
+    return jnp.concatenate([clipped, t, t**2, t**3], axis=-1)
 
 
-def value_feature_size(observation_size: int) -> int:
-    return observation_size + 3
+def value_feature_size(observation_size: int, time_features: bool = True) -> int:
+    return observation_size + (3 if time_features else 0)
 
 
 def gaussian_log_prob(mean, log_std, actions):
@@ -138,7 +143,6 @@ def init_params(networks: NPGNetworks, key: jax.Array):
     """(policy params, value params) for the networks (jitted: op-by-op init is slow)."""
     policy_key, value_key = jax.random.split(key)
     policy = networks.policy.init(policy_key, jnp.zeros((1, networks.observation_size)))
-    value = networks.value.init(
-        value_key, jnp.zeros((1, value_feature_size(networks.observation_size)))
-    )
+    features = value_feature_size(networks.observation_size, networks.value_time_features)
+    value = networks.value.init(value_key, jnp.zeros((1, features)))
     return policy, value

@@ -272,6 +272,36 @@ def test_update_is_the_natural_gradient_step_of_an_explicit_fisher_in_float64():
         assert cosine < 0.95, cosine  # Measured: 0.43.
 
 
+def test_value_inputs_follow_the_time_feature_and_clip_settings():
+    """With value_time_features=False the value function reads the observation alone (its
+    first layer has one input per observation entry) and, with observation_clip=inf,
+    unclipped: it then fits targets that a clip hides."""
+    from tdrl_suite.agents.npg import networks as networks_lib
+
+    observations = np.array([[[-30.0, 0.5], [20.0, 1.0]]], np.float32)
+    np.testing.assert_array_equal(networks_lib.value_features(observations, 2, np.inf, False), observations)
+    with_time = networks_lib.value_features(observations, 2, 10.0)
+    np.testing.assert_array_equal(with_time[0, :, :2], [[-10.0, 0.5], [10.0, 1.0]])
+    np.testing.assert_allclose(with_time[0, 1, 2:], [0.5, 0.25, 0.125])
+
+    # One reward per step, the observation's first entry: beyond +-1 often, so that with
+    # observation_clip=1 the fit leaves 0.18 of the targets' variance (measured), 0.01 unclipped.
+    learner = _learner(value_time_features=False, observation_clip=np.inf, value_epochs=200,
+                       scale_value_targets=False, discount=0.0)
+    (value_params,) = learner.get_variables(["value"])
+    assert value_params["params"]["hidden_0"]["kernel"].shape[0] == 4
+    rng = np.random.default_rng(0)
+    trajectories = []
+    for i in range(4):
+        observations = rng.normal(size=(21, 4)).astype(np.float32) * np.float32(3.0)
+        trajectories.append(types.Trajectory(observations, np.zeros((20, 2), np.float32),
+                                             observations[:-1, 0].copy(), True, 0, i, {}))
+    metrics = learner.step(types.Batch.from_trajectories(trajectories, 20))
+    assert metrics["value_loss_after"] < 0.05 * metrics["value_loss_before"], metrics
+    (default_value_params,) = _learner().get_variables(["value"])
+    assert default_value_params["params"]["hidden_0"]["kernel"].shape[0] == 4 + 3
+
+
 def test_rescaling_the_value_output_keeps_its_predictions_and_sets_the_return_scale():
     from tdrl_suite.agents.npg import learning, networks as networks_lib
 
