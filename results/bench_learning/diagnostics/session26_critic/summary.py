@@ -1,0 +1,66 @@
+"""Prints, per task and seed, the final deterministic returns of sb3-contrib TRPO's defaults,
+of `DMC_NPG` as sessions 13-22 trained it, and of `DMC_NPG` with the closest copy's critic
+settings (value inputs without time features, unclipped, targets not rescaled; the bench's
+`runs` here), with the means, their ratios to TRPO and the paired difference to `DMC_NPG`.
+
+Usage: python summary.py [RUNS_DIR] (default: this directory's npg/, where the small outputs
+are kept; run from anywhere)."""
+
+import glob
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+BENCH = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(os.path.dirname(BENCH)))  # The repository root.
+from bench.learning import mean_and_standard_error, npg_curve, ratio_and_standard_error, trpo_curve  # noqa: E402
+
+TASKS = {"cheetah-run": range(20), "walker-walk": range(20), "cartpole-swingup": range(3)}
+TRPO = ("trpo/{task}_{seed}.json", "diagnostics/session15_npg_variants/bench_seed3/trpo_{task}_{seed}.json",
+        "diagnostics/session17_trpo_seeds/{task}_{seed}.json", "diagnostics/session2*/trpo/{task}_{seed}.json",
+        "diagnostics/session21_seeds10_19/*/trpo/{task}_{seed}.json", "diagnostics/session26_critic/trpo/{task}_{seed}.json")
+DMC_NPG = ("npg/{task}_{seed}", "diagnostics/session20_seeds/npg/{task}_{seed}",
+           "diagnostics/session21_seeds10_19/npg/{task}_{seed}",
+           "diagnostics/session21_seeds10_19/cheetah_seed9/npg/{task}_{seed}",
+           "diagnostics/session22_cheetah_seeds10_19/npg/{task}_{seed}")
+
+
+def find(patterns, task, seed, root=BENCH):
+    for pattern in patterns:
+        found = sorted(glob.glob(os.path.join(root, pattern.format(task=task, seed=seed))))
+        if found:
+            return found[0]
+    return None
+
+
+def main():
+    runs = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else HERE
+    for task, seeds in TASKS.items():
+        rows = []
+        for seed in seeds:
+            new = find(("npg/{task}_{seed}",), task, seed, runs)
+            if new is None or not npg_curve(new) or npg_curve(new)[-1][0] < 299_000:
+                continue
+            rows.append((seed, trpo_curve(find(TRPO, task, seed))[-1][1],
+                         npg_curve(find(DMC_NPG, task, seed))[-1][1], npg_curve(new)[-1][1]))
+        if not rows:
+            continue
+        seed_list, trpo, old, new = map(list, zip(*rows))
+        print(f"{task}: {len(rows)} seeds ({', '.join(map(str, seed_list))})")
+        for name, values in (("TRPO defaults", trpo), ("DMC_NPG", old), ("DMC_NPG, closest copy's critic", new)):
+            mean, error = mean_and_standard_error(values)
+            line = f"  {name:31s} {mean:7.1f} ± {error:5.1f}"
+            if name != "TRPO defaults":
+                ratio, spread = ratio_and_standard_error(values, trpo)
+                line += f"   ratio to TRPO {ratio:.2f} ± {spread:.2f}"
+            print(line)
+        difference = np.subtract(new, old)
+        mean, error = mean_and_standard_error(difference)
+        print(f"  paired new - DMC_NPG: {mean:+.1f} ± {error:.1f}; new higher on "
+              f"{int((difference > 0).sum())} of {len(rows)} seeds")
+
+
+if __name__ == "__main__":
+    main()
