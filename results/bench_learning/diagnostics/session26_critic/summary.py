@@ -43,7 +43,10 @@ def main():
             new = find(("npg/{task}_{seed}",), task, seed, runs)
             if new is None or not npg_curve(new) or npg_curve(new)[-1][0] < 299_000:
                 continue
-            rows.append((seed, trpo_curve(find(TRPO, task, seed))[-1][1],
+            trpo_path = find(TRPO, task, seed) or find(("trpo/{task}_{seed}.json",), task, seed, runs)
+            if trpo_path is None:  # Walker's seed 3 trains beside the NPG runs.
+                continue
+            rows.append((seed, trpo_curve(trpo_path)[-1][1],
                          npg_curve(find(DMC_NPG, task, seed))[-1][1], npg_curve(new)[-1][1]))
         if not rows:
             continue
