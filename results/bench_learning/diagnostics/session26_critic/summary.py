@@ -1,7 +1,9 @@
 """Prints, per task and seed, the final deterministic returns of sb3-contrib TRPO's defaults,
 of `DMC_NPG` as sessions 13-22 trained it, and of `DMC_NPG` with the closest copy's critic
 settings (value inputs without time features, unclipped, targets not rescaled; the bench's
-`runs` here), with the means, their ratios to TRPO and the paired difference to `DMC_NPG`.
+`runs` here; `DMC_NPG` itself from session 27 on), with the means, their ratios to TRPO and
+the paired difference to the older `DMC_NPG`, and draws `curves.png` (TRPO against the new
+settings, mean and one standard deviation over the seeds) beside this file.
 
 Usage: python summary.py [RUNS_DIR] (default: this directory's npg/, where the small outputs
 are kept; run from anywhere)."""
@@ -15,7 +17,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 BENCH = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.dirname(os.path.dirname(BENCH)))  # The repository root.
-from bench.learning import mean_and_standard_error, npg_curve, ratio_and_standard_error, trpo_curve  # noqa: E402
+from bench.learning import mean_and_standard_error, npg_curve, plot, ratio_and_standard_error, trpo_curve  # noqa: E402
 
 TASKS = {"cheetah-run": range(20), "walker-walk": range(20), "cartpole-swingup": range(3)}
 TRPO = ("trpo/{task}_{seed}.json", "diagnostics/session15_npg_variants/bench_seed3/trpo_{task}_{seed}.json",
@@ -37,8 +39,9 @@ def find(patterns, task, seed, root=BENCH):
 
 def main():
     runs = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else HERE
+    curves = {}
     for task, seeds in TASKS.items():
-        rows = []
+        rows, curves[task] = [], {"npg": [], "trpo": []}
         for seed in seeds:
             new = find(("npg/{task}_{seed}",), task, seed, runs)
             if new is None or not npg_curve(new) or npg_curve(new)[-1][0] < 299_000:
@@ -48,7 +51,10 @@ def main():
                 continue
             rows.append((seed, trpo_curve(trpo_path)[-1][1],
                          npg_curve(find(DMC_NPG, task, seed))[-1][1], npg_curve(new)[-1][1]))
+            curves[task]["npg"].append(npg_curve(new))
+            curves[task]["trpo"].append(trpo_curve(trpo_path))
         if not rows:
+            del curves[task]
             continue
         seed_list, trpo, old, new = map(list, zip(*rows))
         print(f"{task}: {len(rows)} seeds ({', '.join(map(str, seed_list))})")
@@ -63,6 +69,8 @@ def main():
         mean, error = mean_and_standard_error(difference)
         print(f"  paired new - DMC_NPG: {mean:+.1f} ± {error:.1f}; new higher on "
               f"{int((difference > 0).sum())} of {len(rows)} seeds")
+    if curves:
+        plot(curves, os.path.join(HERE, "curves.png"))
 
 
 if __name__ == "__main__":
