@@ -1,0 +1,54 @@
+"""Prints, per screen, task and seed, the final deterministic returns of `DMC_NPG` (session 27:
+sb3's critic settings, `session26_critic/`), of each screened change on top of it and of
+sb3-contrib TRPO's defaults, with means, ratios to TRPO and the paired difference to `DMC_NPG`.
+
+Screens (directories beside this file, each with `npg/<task>_<seed>/`): `step04`,
+`--config.normalized_step_size=0.04` (twice TRPO's KL limit); `logstd`,
+`--config.init_log_std=-0.5` (a policy std of 0.61 at the start instead of 1).
+Usage: python summary.py (run from anywhere)."""
+
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DIAGNOSTICS = os.path.dirname(HERE)
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(DIAGNOSTICS))))  # Repository root.
+sys.path.insert(0, os.path.join(DIAGNOSTICS, "session26_critic"))
+from bench.learning import mean_and_standard_error, npg_curve, ratio_and_standard_error, trpo_curve  # noqa: E402
+from summary import TRPO, find  # noqa: E402  (session 26's TRPO locations)
+
+TASKS = ("cheetah-run", "walker-walk", "cartpole-swingup")
+
+
+def main():
+    for screen in sorted(d for d in os.listdir(HERE) if os.path.isdir(os.path.join(HERE, d, "npg"))):
+        for task in TASKS:
+            rows = []
+            for seed in range(20):
+                new = os.path.join(HERE, screen, "npg", f"{task}_{seed}")
+                base = os.path.join(DIAGNOSTICS, "session26_critic", "npg", f"{task}_{seed}")
+                trpo_path = find(TRPO, task, seed)
+                if not (os.path.isdir(new) and os.path.isdir(base) and trpo_path):
+                    continue
+                rows.append((seed, trpo_curve(trpo_path)[-1][1], npg_curve(base)[-1][1], npg_curve(new)[-1][1]))
+            if not rows:
+                continue
+            seeds, trpo, base, new = map(list, zip(*rows))
+            print(f"{screen}, {task}: {len(rows)} seeds ({', '.join(map(str, seeds))})")
+            for name, values in (("TRPO defaults", trpo), ("DMC_NPG", base), (screen, new)):
+                mean, error = mean_and_standard_error(values)
+                line = f"  {name:15s} {mean:7.1f} ± {error:5.1f}"
+                if name != "TRPO defaults":
+                    ratio, spread = ratio_and_standard_error(values, trpo)
+                    line += f"   ratio to TRPO {ratio:.2f} ± {spread:.2f}"
+                print(line)
+            difference = np.subtract(new, base)
+            mean, error = mean_and_standard_error(difference)
+            print(f"  paired {screen} - DMC_NPG: {mean:+.1f} ± {error:.1f}; higher on "
+                  f"{int((difference > 0).sum())} of {len(rows)} seeds")
+
+
+if __name__ == "__main__":
+    main()
