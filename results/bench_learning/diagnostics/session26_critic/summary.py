@@ -37,6 +37,24 @@ def find(patterns, task, seed, root=BENCH):
     return None
 
 
+def print_comparison(title, rows, base_name, new_name):
+    """Prints rows of (seed, TRPO, base, new) final returns: means, ratios, paired difference."""
+    seeds, trpo, base, new = map(list, zip(*rows))
+    print(f"{title}: {len(rows)} seeds ({', '.join(map(str, seeds))})")
+    width = max(len(new_name), len(base_name), len("TRPO defaults"))
+    for name, values in (("TRPO defaults", trpo), (base_name, base), (new_name, new)):
+        mean, error = mean_and_standard_error(values)
+        line = f"  {name:{width}s} {mean:7.1f} ± {error:5.1f}"
+        if values is not trpo:
+            ratio, spread = ratio_and_standard_error(values, trpo)
+            line += f"   ratio to TRPO {ratio:.2f} ± {spread:.2f}"
+        print(line)
+    difference = np.subtract(new, base)
+    mean, error = mean_and_standard_error(difference)
+    print(f"  paired {new_name} - {base_name}: {mean:+.1f} ± {error:.1f}; higher on "
+          f"{int((difference > 0).sum())} of {len(rows)} seeds")
+
+
 def main():
     runs = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else HERE
     curves = {}
@@ -56,19 +74,7 @@ def main():
         if not rows:
             del curves[task]
             continue
-        seed_list, trpo, old, new = map(list, zip(*rows))
-        print(f"{task}: {len(rows)} seeds ({', '.join(map(str, seed_list))})")
-        for name, values in (("TRPO defaults", trpo), ("DMC_NPG", old), ("DMC_NPG, closest copy's critic", new)):
-            mean, error = mean_and_standard_error(values)
-            line = f"  {name:31s} {mean:7.1f} ± {error:5.1f}"
-            if name != "TRPO defaults":
-                ratio, spread = ratio_and_standard_error(values, trpo)
-                line += f"   ratio to TRPO {ratio:.2f} ± {spread:.2f}"
-            print(line)
-        difference = np.subtract(new, old)
-        mean, error = mean_and_standard_error(difference)
-        print(f"  paired new - DMC_NPG: {mean:+.1f} ± {error:.1f}; new higher on "
-              f"{int((difference > 0).sum())} of {len(rows)} seeds")
+        print_comparison(f"{task}", rows, "DMC_NPG", "DMC_NPG, closest copy's critic")
     if curves:
         plot(curves, os.path.join(HERE, "curves.png"))
 

@@ -10,14 +10,12 @@ Usage: python summary.py (run from anywhere)."""
 import os
 import sys
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 DIAGNOSTICS = os.path.dirname(HERE)
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(DIAGNOSTICS))))  # Repository root.
 sys.path.insert(0, os.path.join(DIAGNOSTICS, "session26_critic"))
-from bench.learning import mean_and_standard_error, npg_curve, ratio_and_standard_error, trpo_curve  # noqa: E402
-from summary import TRPO, find  # noqa: E402  (session 26's TRPO locations)
+from bench.learning import npg_curve, trpo_curve  # noqa: E402
+from summary import TRPO, find, print_comparison  # noqa: E402  (session 26's)
 
 TASKS = ("cheetah-run", "walker-walk", "cartpole-swingup")
 
@@ -35,20 +33,7 @@ def main():
                 rows.append((seed, trpo_curve(trpo_path)[-1][1], npg_curve(base)[-1][1], npg_curve(new)[-1][1]))
             if not rows:
                 continue
-            seeds, trpo, base, new = map(list, zip(*rows))
-            print(f"{screen}, {task}: {len(rows)} seeds ({', '.join(map(str, seeds))})")
-            for name, values in (("TRPO defaults", trpo), ("DMC_NPG", base), (screen, new)):
-                mean, error = mean_and_standard_error(values)
-                line = f"  {name:15s} {mean:7.1f} ± {error:5.1f}"
-                if name != "TRPO defaults":
-                    ratio, spread = ratio_and_standard_error(values, trpo)
-                    line += f"   ratio to TRPO {ratio:.2f} ± {spread:.2f}"
-                print(line)
-            difference = np.subtract(new, base)
-            mean, error = mean_and_standard_error(difference)
-            print(f"  paired {screen} - DMC_NPG: {mean:+.1f} ± {error:.1f}; higher on "
-                  f"{int((difference > 0).sum())} of {len(rows)} seeds")
-
+            print_comparison(f"{screen}, {task}", rows, "DMC_NPG", screen)
 
 if __name__ == "__main__":
     main()
