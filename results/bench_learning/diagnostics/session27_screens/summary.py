@@ -4,7 +4,8 @@ sb3-contrib TRPO's defaults, with means, ratios to TRPO and the paired differenc
 
 Screens (directories beside this file, each with `npg/<task>_<seed>/`): `step04`,
 `--config.normalized_step_size=0.04` (twice TRPO's KL limit); `logstd`,
-`--config.init_log_std=-0.5` (a policy std of 0.61 at the start instead of 1).
+`--config.init_log_std=-0.5` (a policy std of 0.61 at the start instead of 1); `combo`,
+both.
 Usage: python summary.py (run from anywhere)."""
 
 import os
