@@ -61,20 +61,20 @@ def main():
     for task, seeds in TASKS.items():
         rows, curves[task] = [], {"npg": [], "trpo": []}
         for seed in seeds:
-            new = find(("npg/{task}_{seed}",), task, seed, runs)
-            if new is None or not npg_curve(new) or npg_curve(new)[-1][0] < 299_000:
-                continue
+            new_path = find(("npg/{task}_{seed}",), task, seed, runs)
+            new = npg_curve(new_path) if new_path else []
+            # TRPO from the earlier sessions' records, else from a live bench's runs directory.
             trpo_path = find(TRPO, task, seed) or find(("trpo/{task}_{seed}.json",), task, seed, runs)
-            if trpo_path is None:  # Walker's seed 3 trains beside the NPG runs.
+            if not new or new[-1][0] < 299_000 or trpo_path is None:
                 continue
-            rows.append((seed, trpo_curve(trpo_path)[-1][1],
-                         npg_curve(find(DMC_NPG, task, seed))[-1][1], npg_curve(new)[-1][1]))
-            curves[task]["npg"].append(npg_curve(new))
-            curves[task]["trpo"].append(trpo_curve(trpo_path))
+            trpo = trpo_curve(trpo_path)
+            rows.append((seed, trpo[-1][1], npg_curve(find(DMC_NPG, task, seed))[-1][1], new[-1][1]))
+            curves[task]["npg"].append(new)
+            curves[task]["trpo"].append(trpo)
         if not rows:
             del curves[task]
             continue
-        print_comparison(f"{task}", rows, "DMC_NPG", "DMC_NPG, closest copy's critic")
+        print_comparison(task, rows, "DMC_NPG", "DMC_NPG, closest copy's critic")
     if curves:
         plot(curves, os.path.join(HERE, "curves.png"))
 
