@@ -13,8 +13,11 @@ and of each stage, and the CPU time of the whole call.
 that the T-DRL conditioner hands the prior (the conditioner itself is run),
 against the box between the 1st and 99th percentiles, per dimension, of the affordances
 in that object's training tuples (`pose_dataset`). Prints per task the fraction of
-affordances inside the box, in each dimension and in all six, and, as its last line,
-`{"inside_fraction": {object: fraction inside in all six}}`.
+affordances inside the box, in each dimension and in all six; beneath it the same for the
+library's held-out test grasps (perceived in scenes of the same resets, so drawn from the
+training distribution itself: the fraction a run-time distribution equal to it would
+give); and, as its last line, `{"inside_fraction": {object: fraction inside in all six},
+"held_out_inside_fraction": {object: ...}}`.
 """
 
 import argparse
@@ -104,6 +107,11 @@ def run_time_affordances(task_name: str, episodes: int, seed: int = 0) -> np.nda
     return np.concatenate(rows) if rows else np.zeros((0, 6), np.float32)
 
 
+def held_out_affordances(library) -> np.ndarray:
+    """(M, 6): the perceived affordances of a grasp library's held-out test grasps."""
+    return library.perceived_affordances[library.split == "test"].reshape(-1, 6)
+
+
 def inside_fractions(affordances: np.ndarray, box: np.ndarray) -> np.ndarray:
     """(7,): the fraction of affordances within the box in each dimension, then in all six."""
     inside = (affordances >= box[0]) & (affordances <= box[1])
@@ -116,14 +124,16 @@ def distribution(task_names, episodes: int) -> dict:
     libraries = pose_dataset.load_libraries()
     print(f"{'task':24s}" + "".join(f"{d:>8s}" for d in DIMENSIONS) + f"{'all six':>9s}"
           + "   (fraction inside the training tuples' 1-99 % box)")
-    result = {}
+    result, held_out = {}, {}
     for name in task_names:
         object_name = name.removeprefix("relocate_")
-        fractions = inside_fractions(run_time_affordances(name, episodes),
-                                     training_box(object_name, libraries))
-        result[object_name] = float(fractions[-1])
-        print(f"{name:24s}" + "".join(f"{f:8.2f}" for f in fractions[:-1]) + f"{fractions[-1]:9.2f}")
-    return {"inside_fraction": result}
+        box = training_box(object_name, libraries)
+        fractions = inside_fractions(run_time_affordances(name, episodes), box)
+        reference = inside_fractions(held_out_affordances(libraries[object_name]), box)
+        result[object_name], held_out[object_name] = float(fractions[-1]), float(reference[-1])
+        for label, row in ((name, fractions), ("  held-out grasps", reference)):
+            print(f"{label:24s}" + "".join(f"{f:8.2f}" for f in row[:-1]) + f"{row[-1]:9.2f}")
+    return {"inside_fraction": result, "held_out_inside_fraction": held_out}
 
 
 def main():

@@ -23,3 +23,16 @@ def test_training_box_holds_the_training_grasps_and_run_time_affordances_are_the
     assert perceived.shape == (10, 6) and np.isfinite(perceived).all()
     # The conditioner's convention: a grasp from above has |yaw| <= pi / 2.
     assert np.all(np.abs(perceived[:, 5]) <= np.pi / 2 + 1e-6)
+
+
+def test_distribution_reports_the_held_out_grasps_beside_run_time():
+    libraries = pose_dataset.load_libraries()
+    apple = libraries["apple"]
+    held_out = bench_perception.held_out_affordances(apple)
+    np.testing.assert_array_equal(held_out, apple.perceived_affordances[apple.split == "test"].reshape(-1, 6))
+    assert len(held_out) and not any((held_out == row).all(axis=1).any()
+                                     for row in apple.perceived_affordances[apple.split == "train"].reshape(-1, 6))
+    report = bench_perception.distribution(["relocate_apple"], episodes=2)
+    box = bench_perception.training_box("apple", libraries)
+    assert report["held_out_inside_fraction"]["apple"] == bench_perception.inside_fractions(held_out, box)[-1]
+    assert 0.0 <= report["inside_fraction"]["apple"] <= 1.0
