@@ -28,6 +28,7 @@ class NPGBuilder:
             init_log_std=c.init_log_std,
             last_layer_scale=c.last_layer_scale,
             value_time_features=c.value_time_features,
+            weight_init=c.weight_init,
         )
 
     def make_learner(

@@ -3,6 +3,7 @@
 import dataclasses
 
 VALUE_TARGETS = ("monte_carlo", "lambda_return")
+WEIGHT_INITS = ("lecun_normal", "orthogonal")  # See networks._kernel_init.
 
 
 @dataclasses.dataclass(frozen=True)
@@ -17,6 +18,10 @@ class NPGConfig:
       init_log_std: initial state-independent log standard deviation.
       min_log_std: floor the log standard deviation is clamped to after each update.
       last_layer_scale: scale of the policy's output-layer initialisation.
+      weight_init: the networks' weight initialisation, 'lecun_normal' (Flax's default) or
+        'orthogonal' (sb3-contrib's TRPO and CleanRL's: gain sqrt(2) in the hidden layers,
+        last_layer_scale at the policy's output, 1 at the value's); see
+        ``networks.WEIGHT_INITS``.
       discount: GAE discount gamma.
       gae_lambda: GAE lambda.
       normalized_step_size: delta in theta += sqrt(delta / g'F^-1 g) F^-1 g.
@@ -79,6 +84,7 @@ class NPGConfig:
     init_log_std: float = 0.0
     min_log_std: float = -3.0
     last_layer_scale: float = 0.01
+    weight_init: str = "lecun_normal"
     discount: float = 0.995
     gae_lambda: float = 0.97
     normalized_step_size: float = 0.05
@@ -122,6 +128,9 @@ class NPGConfig:
         for name in ("discount", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"NPGConfig.{name} must lie in [0, 1], got {getattr(self, name)}")
+        if self.weight_init not in WEIGHT_INITS:
+            raise ValueError(f"NPGConfig.weight_init must be one of {', '.join(WEIGHT_INITS)}, "
+                             f"got {self.weight_init!r}")
         if self.value_targets not in VALUE_TARGETS:
             raise ValueError(f"NPGConfig.value_targets must be one of {', '.join(VALUE_TARGETS)}, "
                              f"got {self.value_targets!r}")

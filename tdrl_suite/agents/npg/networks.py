@@ -8,12 +8,31 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
+from tdrl_suite.agents.npg.config import WEIGHT_INITS
+
+# 'orthogonal' follows sb3's and CleanRL's TRPO and PPO: orthogonal matrices of gain
+# sqrt(2) in the hidden layers, last_layer_scale at the policy's output and 1 at the
+# value's. Biases start at zero under either initialisation.
+HIDDEN_ORTHOGONAL_GAIN = 2.0**0.5
+
 
 def _scaled(initializer, scale: float):
     def init(key, shape, dtype=jnp.float32):
         return initializer(key, shape, dtype) * scale
 
     return init
+
+
+def _kernel_init(weight_init: str, layer: str, output_scale: float = 1.0):
+    """The kernel initialiser of a 'hidden' or 'output' layer under ``weight_init``."""
+    if weight_init not in WEIGHT_INITS:
+        raise ValueError(f"weight_init must be one of {', '.join(WEIGHT_INITS)}, got {weight_init!r}")
+    if weight_init == "orthogonal":
+        gain = HIDDEN_ORTHOGONAL_GAIN if layer == "hidden" else output_scale
+        return nn.initializers.orthogonal(scale=gain)
+    if layer == "hidden" or output_scale == 1.0:
+        return nn.initializers.lecun_normal()
+    return _scaled(nn.initializers.lecun_normal(), output_scale)
 
 
 class GaussianPolicy(nn.Module):
@@ -30,6 +49,7 @@ class GaussianPolicy(nn.Module):
     action_size: int
     init_log_std: float = 0.0
     last_layer_scale: float = 0.01
+    weight_init: str = "lecun_normal"
 
     @nn.compact
     def __call__(self, observations):
@@ -37,13 +57,14 @@ class GaussianPolicy(nn.Module):
         input_mean = self.param("input_mean", nn.initializers.zeros, (size,))
         input_std = self.param("input_std", nn.initializers.ones, (size,))
         x = (observations - jax.lax.stop_gradient(input_mean)) / jax.lax.stop_gradient(input_std)
+        hidden_init = _kernel_init(self.weight_init, "hidden")
         for i, size in enumerate(self.hidden_sizes):
-            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}")(x))
+            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}", kernel_init=hidden_init)(x))
         # mjrl scales the last layer by 1e-2 so the initial policy is near zero-mean.
         mean = nn.Dense(
             self.action_size,
             name="mean",
-            kernel_init=_scaled(nn.initializers.lecun_normal(), self.last_layer_scale),
+            kernel_init=_kernel_init(self.weight_init, "output", self.last_layer_scale),
         )(x)
         log_std = self.param(
             "log_std", nn.initializers.constant(self.init_log_std), (self.action_size,)
@@ -61,14 +82,17 @@ class ValueNetwork(nn.Module):
     """
 
     hidden_sizes: Sequence[int]
+    weight_init: str = "lecun_normal"
 
     @nn.compact
     def __call__(self, features):
         x = features
+        hidden_init = _kernel_init(self.weight_init, "hidden")
         for i, size in enumerate(self.hidden_sizes):
-            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}")(x))
+            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}", kernel_init=hidden_init)(x))
         scale = self.param("return_scale", nn.initializers.ones, ())
-        return nn.Dense(1, name="value")(x)[..., 0] * jax.lax.stop_gradient(scale)
+        value = nn.Dense(1, name="value", kernel_init=_kernel_init(self.weight_init, "output"))(x)
+        return value[..., 0] * jax.lax.stop_gradient(scale)
 
 
 class NPGNetworks(NamedTuple):
@@ -87,17 +111,19 @@ def make_networks(
     init_log_std: float = 0.0,
     last_layer_scale: float = 0.01,
     value_time_features: bool = True,
+    weight_init: str = "lecun_normal",
 ) -> NPGNetworks:
     if observation_size <= 0 or action_size <= 0:
         raise ValueError(
             f"observation_size and action_size must be positive, got "
             f"{observation_size} and {action_size}"
         )
+    _kernel_init(weight_init, "hidden")  # Checks the name.
     return NPGNetworks(
         policy=GaussianPolicy(
-            tuple(policy_hidden_sizes), action_size, init_log_std, last_layer_scale
+            tuple(policy_hidden_sizes), action_size, init_log_std, last_layer_scale, weight_init
         ),
-        value=ValueNetwork(tuple(value_hidden_sizes)),
+        value=ValueNetwork(tuple(value_hidden_sizes), weight_init),
         observation_size=observation_size,
         action_size=action_size,
         value_time_features=value_time_features,
