@@ -38,7 +38,7 @@ setuptools.setup(
         "tensorboardX>=2.6",
     ],
     extras_require={
-        "dev": ["pytest>=8", "pytest-timeout>=2.2"],
+        "dev": ["pytest>=8", "pytest-timeout>=2.2", "pytest-xdist>=3.5"],
         # Only for the slow test that trains a PyTorch agent on the Gymnasium adapter.
         "torch": ["stable-baselines3>=2.3"],
     },

@@ -6,7 +6,8 @@ Screens (directories beside this file, each with `npg/<task>_<seed>/`): `step04`
 `--config.normalized_step_size=0.04` (twice TRPO's KL limit); `logstd`,
 `--config.init_log_std=-0.5` (a policy std of 0.61 at the start instead of 1); `combo`,
 both.
-Usage: python summary.py (run from anywhere)."""
+Usage: python summary.py (run from anywhere). Later sessions' screens call `main` on their
+own directory."""
 
 import os
 import sys
@@ -21,12 +22,13 @@ from summary import TRPO, find, print_comparison  # noqa: E402  (session 26's)
 TASKS = ("cheetah-run", "walker-walk", "cartpole-swingup")
 
 
-def main():
-    for screen in sorted(d for d in os.listdir(HERE) if os.path.isdir(os.path.join(HERE, d, "npg"))):
+def main(here: str = HERE):
+    """Prints every screen in ``here`` (its subdirectories with an ``npg/``)."""
+    for screen in sorted(d for d in os.listdir(here) if os.path.isdir(os.path.join(here, d, "npg"))):
         for task in TASKS:
             rows = []
             for seed in range(20):
-                new = os.path.join(HERE, screen, "npg", f"{task}_{seed}")
+                new = os.path.join(here, screen, "npg", f"{task}_{seed}")
                 base = os.path.join(DIAGNOSTICS, "session26_critic", "npg", f"{task}_{seed}")
                 trpo_path = find(TRPO, task, seed)
                 if not (os.path.isdir(new) and os.path.isdir(base) and trpo_path):
