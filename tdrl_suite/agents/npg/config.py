@@ -20,8 +20,7 @@ class NPGConfig:
       last_layer_scale: scale of the policy's output-layer initialisation.
       weight_init: the networks' weight initialisation, 'lecun_normal' (Flax's default) or
         'orthogonal' (sb3-contrib's TRPO and CleanRL's: gain sqrt(2) in the hidden layers,
-        last_layer_scale at the policy's output, 1 at the value's); see
-        ``networks.WEIGHT_INITS``.
+        last_layer_scale at the policy's output, 1 at the value's).
       discount: GAE discount gamma.
       gae_lambda: GAE lambda.
       normalized_step_size: delta in theta += sqrt(delta / g'F^-1 g) F^-1 g.
