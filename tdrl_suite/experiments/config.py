@@ -312,8 +312,15 @@ def npg_config_from_dict(values: dict) -> NPGConfig:
 
 def config_differences(saved: tuple[ExperimentConfig, dict],
                        wanted: tuple[ExperimentConfig, dict]) -> list[str]:
-    """``name: saved -> wanted`` for each result field or agent setting that differs."""
+    """``name: saved -> wanted`` for each result field or agent setting that differs.
+
+    An agent setting that the saved config lacks (it predates the setting) counts as
+    ``NPGConfig``'s default, as ``load_config`` reads it: a new setting's default keeps the
+    behaviour from before it existed."""
     (saved_run, saved_agent), (wanted_run, wanted_agent) = saved, wanted
+    defaults = json.loads(json.dumps(dataclasses.asdict(NPGConfig())))
+    saved_agent = {**{name: value for name, value in defaults.items() if name not in saved_agent},
+                   **saved_agent}
     differences = [
         f"{name}: {value!r} -> {wanted_run.result_fields()[name]!r}"
         for name, value in saved_run.result_fields().items()

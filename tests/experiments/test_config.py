@@ -86,3 +86,15 @@ def test_a_runs_variant_names_its_agent_and_the_settings_that_differ_from_the_ag
         variant("tdrl", pose_prior="median")
     with pytest.raises(config_lib.UsageError, match="agent 'npg' has no pose prior"):
         variant("npg", pose_prior="mean_pose")
+
+
+def test_a_saved_config_without_a_newer_setting_reads_it_as_the_default():
+    run = config_lib.make_config("dmc:cartpole-swingup", "npg", 0, "quick", None, UNSET, {})
+    saved_agent = config_lib.agent_config_dict(run)
+    del saved_agent["weight_init"]  # A config.json written before the setting existed.
+    older = (run, saved_agent)
+    assert config_lib.config_differences(older, (run, config_lib.agent_config_dict(run))) == []
+    orthogonal = config_lib.make_config("dmc:cartpole-swingup", "npg", 0, "quick", None, UNSET,
+                                        {"weight_init": "orthogonal"})
+    assert config_lib.config_differences(older, (orthogonal, config_lib.agent_config_dict(orthogonal))) == [
+        "agent.weight_init: 'lecun_normal' -> 'orthogonal'"]

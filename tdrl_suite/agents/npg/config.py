@@ -189,7 +189,9 @@ RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
 # targets, as sb3-contrib TRPO's critic does: fed the same batches, with time features,
 # inputs clipped at +-10 and targets rescaled to the returns' RMS it explained less of the
 # returns' variance than sb3's on every seed, and without all three it matched; no task
-# scored lower without them.
+# scored lower without them. The weights start LeCun-normal: sb3-contrib's orthogonal
+# initialisation (weight_init) was level on cheetah-run and lower on walker-walk and
+# cartpole-swingup.
 # bench/README.md ('Learning') has the runs against sb3-contrib's TRPO behind each value.
 DMC_NPG = NPGConfig(normalized_step_size=0.02, fvp_damping=0.1, kl_per_action_dimension=True,
                     discount=0.99, gae_lambda=0.95, value_epochs=10, value_batch_size=128,
