@@ -274,7 +274,11 @@ def write_json_atomically(path: str, payload: dict):
 
 def agent_config_dict(config: ExperimentConfig) -> dict:
     """The learner config as it reads back from JSON (tuples become lists)."""
-    return json.loads(json.dumps(dataclasses.asdict(config.npg)))
+    return _json_form(config.npg)
+
+
+def _json_form(npg: NPGConfig) -> dict:
+    return json.loads(json.dumps(dataclasses.asdict(npg)))
 
 
 def save_config(workdir: str, config: ExperimentConfig):
@@ -318,7 +322,7 @@ def config_differences(saved: tuple[ExperimentConfig, dict],
     ``NPGConfig``'s default, as ``load_config`` reads it: a new setting's default keeps the
     behaviour from before it existed."""
     (saved_run, saved_agent), (wanted_run, wanted_agent) = saved, wanted
-    defaults = json.loads(json.dumps(dataclasses.asdict(NPGConfig())))
+    defaults = _json_form(NPGConfig())
     saved_agent = {**{name: value for name, value in defaults.items() if name not in saved_agent},
                    **saved_agent}
     differences = [

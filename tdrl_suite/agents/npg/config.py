@@ -6,6 +6,12 @@ VALUE_TARGETS = ("monte_carlo", "lambda_return")
 WEIGHT_INITS = ("lecun_normal", "orthogonal")  # See networks._kernel_init.
 
 
+def check_weight_init(name: str):
+    """Refuses a weight initialisation other than ``WEIGHT_INITS``, naming them."""
+    if name not in WEIGHT_INITS:
+        raise ValueError(f"weight_init must be one of {', '.join(WEIGHT_INITS)}, got {name!r}")
+
+
 @dataclasses.dataclass(frozen=True)
 class NPGConfig:
     """Configuration of the NPG agent. Only the builder reads it.
@@ -127,9 +133,7 @@ class NPGConfig:
         for name in ("discount", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"NPGConfig.{name} must lie in [0, 1], got {getattr(self, name)}")
-        if self.weight_init not in WEIGHT_INITS:
-            raise ValueError(f"NPGConfig.weight_init must be one of {', '.join(WEIGHT_INITS)}, "
-                             f"got {self.weight_init!r}")
+        check_weight_init(self.weight_init)
         if self.value_targets not in VALUE_TARGETS:
             raise ValueError(f"NPGConfig.value_targets must be one of {', '.join(VALUE_TARGETS)}, "
                              f"got {self.value_targets!r}")

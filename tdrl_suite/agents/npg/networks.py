@@ -8,7 +8,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from tdrl_suite.agents.npg.config import WEIGHT_INITS
+from tdrl_suite.agents.npg.config import check_weight_init
 
 # 'orthogonal' follows sb3's and CleanRL's TRPO and PPO: orthogonal matrices of gain
 # sqrt(2) in the hidden layers, last_layer_scale at the policy's output and 1 at the
@@ -23,16 +23,23 @@ def _scaled(initializer, scale: float):
     return init
 
 
-def _kernel_init(weight_init: str, layer: str, output_scale: float = 1.0):
-    """The kernel initialiser of a 'hidden' or 'output' layer under ``weight_init``."""
-    if weight_init not in WEIGHT_INITS:
-        raise ValueError(f"weight_init must be one of {', '.join(WEIGHT_INITS)}, got {weight_init!r}")
+def _kernel_init(weight_init: str, output_scale: float | None = None):
+    """The kernel initialiser under ``weight_init`` of a hidden layer (``output_scale``
+    None) or of an output layer scaled by ``output_scale``."""
+    check_weight_init(weight_init)
     if weight_init == "orthogonal":
-        gain = HIDDEN_ORTHOGONAL_GAIN if layer == "hidden" else output_scale
-        return nn.initializers.orthogonal(scale=gain)
-    if layer == "hidden" or output_scale == 1.0:
+        return nn.initializers.orthogonal(
+            scale=HIDDEN_ORTHOGONAL_GAIN if output_scale is None else output_scale)
+    if output_scale is None or output_scale == 1.0:
         return nn.initializers.lecun_normal()
     return _scaled(nn.initializers.lecun_normal(), output_scale)
+
+
+def _tanh_layers(x, hidden_sizes: Sequence[int], weight_init: str):
+    """The hidden tanh layers ``hidden_0``, ``hidden_1``, ... of the calling module."""
+    for i, size in enumerate(hidden_sizes):
+        x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}", kernel_init=_kernel_init(weight_init))(x))
+    return x
 
 
 class GaussianPolicy(nn.Module):
@@ -57,14 +64,12 @@ class GaussianPolicy(nn.Module):
         input_mean = self.param("input_mean", nn.initializers.zeros, (size,))
         input_std = self.param("input_std", nn.initializers.ones, (size,))
         x = (observations - jax.lax.stop_gradient(input_mean)) / jax.lax.stop_gradient(input_std)
-        hidden_init = _kernel_init(self.weight_init, "hidden")
-        for i, size in enumerate(self.hidden_sizes):
-            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}", kernel_init=hidden_init)(x))
+        x = _tanh_layers(x, self.hidden_sizes, self.weight_init)
         # mjrl scales the last layer by 1e-2 so the initial policy is near zero-mean.
         mean = nn.Dense(
             self.action_size,
             name="mean",
-            kernel_init=_kernel_init(self.weight_init, "output", self.last_layer_scale),
+            kernel_init=_kernel_init(self.weight_init, self.last_layer_scale),
         )(x)
         log_std = self.param(
             "log_std", nn.initializers.constant(self.init_log_std), (self.action_size,)
@@ -86,12 +91,9 @@ class ValueNetwork(nn.Module):
 
     @nn.compact
     def __call__(self, features):
-        x = features
-        hidden_init = _kernel_init(self.weight_init, "hidden")
-        for i, size in enumerate(self.hidden_sizes):
-            x = jnp.tanh(nn.Dense(size, name=f"hidden_{i}", kernel_init=hidden_init)(x))
+        x = _tanh_layers(features, self.hidden_sizes, self.weight_init)
         scale = self.param("return_scale", nn.initializers.ones, ())
-        value = nn.Dense(1, name="value", kernel_init=_kernel_init(self.weight_init, "output"))(x)
+        value = nn.Dense(1, name="value", kernel_init=_kernel_init(self.weight_init, 1.0))(x)
         return value[..., 0] * jax.lax.stop_gradient(scale)
 
 
@@ -118,7 +120,7 @@ def make_networks(
             f"observation_size and action_size must be positive, got "
             f"{observation_size} and {action_size}"
         )
-    _kernel_init(weight_init, "hidden")  # Checks the name.
+    check_weight_init(weight_init)
     return NPGNetworks(
         policy=GaussianPolicy(
             tuple(policy_hidden_sizes), action_size, init_log_std, last_layer_scale, weight_init
