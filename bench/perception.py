@@ -10,14 +10,16 @@ over all starts, in milliseconds, per task and overall: wall time of the whole c
 and of each stage, and the CPU time of the whole call.
 
 `--distribution`: at the start of `--episodes` seeded episodes per task, the affordances
-that the T-DRL conditioner hands the prior (the conditioner itself is run),
-against the box between the 1st and 99th percentiles, per dimension, of the affordances
-in that object's training tuples (`pose_dataset`). Prints per task the fraction of
-affordances inside the box, in each dimension and in all six; beneath it the same for the
-library's held-out test grasps (perceived in scenes of the same resets, so drawn from the
-training distribution itself: the fraction a run-time distribution equal to it would
-give); and, as its last line, `{"inside_fraction": {object: fraction inside in all six},
-"held_out_inside_fraction": {object: ...}}`.
+that the T-DRL conditioner hands the prior (the conditioner itself is run), as the prior's
+network reads them (`pose_transformer.affordance_features` under `--yaw_encoding`, by
+default the shipped prior's: the yaw as (cos 2 yaw, sin 2 yaw) when periodic), against the
+box between the 1st and 99th percentiles, per feature, of the same features of that
+object's training tuples (`pose_dataset`). Prints per task the fraction of affordances
+inside the box, in each feature and in all of them; beneath it the same for the library's
+held-out test grasps (perceived in scenes of the same resets, so drawn from the training
+distribution itself: the fraction a run-time distribution equal to it would give); and, as
+its last line, `{"inside_fraction": {object: fraction inside in all features},
+"held_out_inside_fraction": {object: ...}, "yaw_encoding": ...}`.
 """
 
 import argparse
@@ -27,10 +29,12 @@ import time
 import numpy as np
 
 from tdrl_suite import perception, tasks
+from tdrl_suite.models.pose_transformer import YAW_ENCODINGS, affordance_features
 from tdrl_suite.perception import affordance, camera as camera_lib, pipeline, pointcloud
 
 STAGES = ("total", "total_cpu", "render", "segment", "cloud", "affordances")
-DIMENSIONS = ("x", "y", "z", "roll", "pitch", "yaw")
+FEATURES = {"linear": ("x", "y", "z", "roll", "pitch", "yaw"),
+            "periodic": ("x", "y", "z", "roll", "pitch", "cos2yaw", "sin2yaw")}
 
 
 def _median_ms(function, repeats, clock=time.perf_counter):
@@ -71,20 +75,31 @@ def time_stages(physics, repeats):
     return timings
 
 
-# The box is widened by this much per dimension (m, m, m, rad, rad, rad): a dimension the
-# training grasps never vary (roll and pitch of grasps from above) would otherwise admit
-# only its exact value, which a perceived grasp from above meets only up to rounding.
-BOX_MARGIN = np.array([0.002, 0.002, 0.002, 0.02, 0.02, 0.02])
+# The box is widened by this much per feature (m for positions, rad for angles, 0.02 for
+# cos / sin of twice the yaw): a feature the training grasps never vary (roll and pitch of
+# grasps from above) would otherwise admit only its exact value, which a perceived grasp
+# from above meets only up to rounding.
+BOX_MARGIN = {"linear": np.array([0.002, 0.002, 0.002, 0.02, 0.02, 0.02]),
+              "periodic": np.array([0.002, 0.002, 0.002, 0.02, 0.02, 0.02, 0.02])}
 
 
-def training_box(object_name: str, libraries=None) -> np.ndarray:
-    """(2, 6): the 1st and 99th percentiles of the affordances in the object's training
-    tuples, widened by `BOX_MARGIN`."""
+def shipped_yaw_encoding() -> str:
+    """How the shipped prior reads the yaw (its checkpoint's config)."""
+    from tdrl_suite.models import prior
+
+    return prior.load_checkpoint(prior.SHIPPED_CHECKPOINT)[0].yaw_encoding
+
+
+def training_box(object_name: str, yaw_encoding: str, libraries=None) -> np.ndarray:
+    """(2, F): the 1st and 99th percentiles of the features of the affordances in the
+    object's training tuples, widened by `BOX_MARGIN`."""
     from tdrl_suite.models import pose_dataset
 
     libraries = pose_dataset.load_libraries() if libraries is None else libraries
     affordances = pose_dataset.make_tuples({object_name: libraries[object_name]}, "train")[0]
-    return np.percentile(affordances.reshape(-1, 6), [1, 99], axis=0) + np.stack([-BOX_MARGIN, BOX_MARGIN])
+    features = affordance_features(np.asarray(affordances, np.float64).reshape(-1, 6), yaw_encoding)
+    margin = BOX_MARGIN[yaw_encoding]
+    return np.percentile(features, [1, 99], axis=0) + np.stack([-margin, margin])
 
 
 def run_time_affordances(task_name: str, episodes: int, seed: int = 0) -> np.ndarray:
@@ -112,28 +127,34 @@ def held_out_affordances(library) -> np.ndarray:
     return library.perceived_affordances[library.split == "test"].reshape(-1, 6)
 
 
-def inside_fractions(affordances: np.ndarray, box: np.ndarray) -> np.ndarray:
-    """(7,): the fraction of affordances within the box in each dimension, then in all six."""
-    inside = (affordances >= box[0]) & (affordances <= box[1])
+def inside_fractions(features: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """(F + 1,): the fraction of rows within the box in each feature, then in all of them."""
+    inside = (features >= box[0]) & (features <= box[1])
     return np.r_[inside.mean(axis=0), inside.all(axis=1).mean()]
 
 
-def distribution(task_names, episodes: int) -> dict:
+def distribution(task_names, episodes: int, yaw_encoding: str | None = None) -> dict:
+    """Prints and returns the inside fractions; ``yaw_encoding`` None: the shipped prior's."""
     from tdrl_suite.models import pose_dataset
 
+    yaw_encoding = shipped_yaw_encoding() if yaw_encoding is None else yaw_encoding
     libraries = pose_dataset.load_libraries()
-    print(f"{'task':24s}" + "".join(f"{d:>8s}" for d in DIMENSIONS) + f"{'all six':>9s}"
-          + "   (fraction inside the training tuples' 1-99 % box)")
+    print(f"{'task':24s}" + "".join(f"{d:>8s}" for d in FEATURES[yaw_encoding]) + f"{'all':>9s}"
+          + f"   (fraction inside the training tuples' 1-99 % box; yaw {yaw_encoding})")
     result, held_out = {}, {}
     for name in task_names:
         object_name = name.removeprefix("relocate_")
-        box = training_box(object_name, libraries)
-        fractions = inside_fractions(run_time_affordances(name, episodes), box)
-        reference = inside_fractions(held_out_affordances(libraries[object_name]), box)
+        box = training_box(object_name, yaw_encoding, libraries)
+        fractions = inside_fractions(
+            affordance_features(run_time_affordances(name, episodes).astype(np.float64), yaw_encoding), box)
+        reference = inside_fractions(
+            affordance_features(held_out_affordances(libraries[object_name]).astype(np.float64),
+                                yaw_encoding), box)
         result[object_name], held_out[object_name] = float(fractions[-1]), float(reference[-1])
         for label, row in ((name, fractions), ("  held-out grasps", reference)):
             print(f"{label:24s}" + "".join(f"{f:8.2f}" for f in row[:-1]) + f"{row[-1]:9.2f}")
-    return {"inside_fraction": result, "held_out_inside_fraction": held_out}
+    return {"inside_fraction": result, "held_out_inside_fraction": held_out,
+            "yaw_encoding": yaw_encoding}
 
 
 def main():
@@ -144,9 +165,11 @@ def main():
     parser.add_argument("--distribution", action="store_true",
                         help="where run-time affordances lie against the prior's training tuples")
     parser.add_argument("--episodes", type=int, default=200, help="episodes per task (--distribution)")
+    parser.add_argument("--yaw_encoding", choices=YAW_ENCODINGS, default=None,
+                        help="features the box is drawn in (--distribution; default: the shipped prior's)")
     args = parser.parse_args()
     if args.distribution:
-        print(json.dumps(distribution(args.tasks, args.episodes)))
+        print(json.dumps(distribution(args.tasks, args.episodes, args.yaw_encoding)))
         return
     print(f"{'task':24s}" + "".join(f"{stage:>12s}" for stage in STAGES) + "   (median ms)")
     overall = []

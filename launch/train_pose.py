@@ -15,7 +15,7 @@ import jax
 from absl import app, flags, logging
 
 from tdrl_suite.models import prior, train_pose
-from tdrl_suite.models.pose_transformer import PoseTransformer, PoseTransformerConfig
+from tdrl_suite.models.pose_transformer import YAW_ENCODINGS, PoseTransformer, PoseTransformerConfig
 
 _TUPLES = flags.DEFINE_string(
     "tuples", "tdrl_suite.models.pose_dataset:load_tuples",
@@ -32,6 +32,10 @@ _AFFORDANCE_NOISE = flags.DEFINE_list(
 _RESIDUAL = flags.DEFINE_bool("residual", PoseTransformerConfig.residual,
                               "Read out a correction to the mean reference pose.")
 _FF_DIM = flags.DEFINE_integer("ff_dim", PoseTransformerConfig.ff_dim, "Feed-forward width.")
+_YAW_ENCODING = flags.DEFINE_enum(
+    "yaw_encoding", PoseTransformerConfig.yaw_encoding, YAW_ENCODINGS,
+    "How the network reads the affordances' yaw: periodic (cos 2 yaw, sin 2 yaw; a grasp's "
+    "yaw is defined modulo pi) or linear.")
 
 
 def main(argv):
@@ -40,6 +44,7 @@ def main(argv):
     train_tuples, val_tuples = train_pose.split_validation(tuples, _VAL_FRACTION.value, _SEED.value)
     model_config = PoseTransformerConfig(num_heads=_NUM_HEADS.value, ff_dim=_FF_DIM.value,
                                          residual=_RESIDUAL.value,
+                                         yaw_encoding=_YAW_ENCODING.value,
                                          num_affordances=tuples[0].shape[1],
                                          num_reference_poses=tuples[1].shape[1])
     train_config = train_pose.TrainConfig(

@@ -3,7 +3,8 @@
 - ``mean_reference_pose``: the mean of the N−1 reference poses (what the object's grasps
   look like on average, ignoring the affordance).
 - ``NearestNeighbour``: the training target whose first affordance is closest (in
-  standardised units) to the query's first affordance.
+  standardised units of the transformer's affordance features) to the query's first
+  affordance.
 - ``PoseMLP``: a multi-layer perceptron over the flattened inputs, with the transformer's
   input scaling and joint-limit squashing, trained by the same ``train_pose.train``.
 """
@@ -14,7 +15,8 @@ import flax.linen as nn
 import jax.numpy as jnp
 import numpy as np
 
-from tdrl_suite.models.pose_transformer import NUM_FINGER_JOINTS, scaled_inputs, squash_to_limits
+from tdrl_suite.models.pose_transformer import (
+    NUM_FINGER_JOINTS, affordance_features, check_yaw_encoding, scaled_inputs, squash_to_limits)
 
 
 def mean_reference_pose(affordances: np.ndarray, reference_poses: np.ndarray) -> np.ndarray:
@@ -26,15 +28,17 @@ def mean_reference_pose(affordances: np.ndarray, reference_poses: np.ndarray) ->
 class NearestNeighbour:
     """Retrieves the training target pose whose first affordance is nearest to the query's."""
 
-    def __init__(self, affordances: np.ndarray, target_poses: np.ndarray):
-        keys = np.asarray(affordances)[:, 0, :]
+    def __init__(self, affordances: np.ndarray, target_poses: np.ndarray, yaw_encoding: str):
+        self._yaw_encoding = yaw_encoding
+        keys = affordance_features(np.asarray(affordances)[:, 0, :], yaw_encoding)
         self._mean, self._std = keys.mean(0), np.maximum(keys.std(0), 1e-6)
         self._keys = (keys - self._mean) / self._std
         self._targets = np.asarray(target_poses)
 
     def __call__(self, affordances: np.ndarray, reference_poses: np.ndarray) -> np.ndarray:
         del reference_poses  # Retrieval is by affordance only.
-        queries = (np.asarray(affordances)[:, 0, :] - self._mean) / self._std
+        queries = affordance_features(np.asarray(affordances)[:, 0, :], self._yaw_encoding)
+        queries = (queries - self._mean) / self._std
         distances = ((queries[:, None, :] - self._keys[None, :, :]) ** 2).sum(-1)
         return self._targets[distances.argmin(axis=1)]
 
@@ -46,9 +50,14 @@ class PoseMLPConfig:
     Attributes:
       hidden_dims: widths of the hidden layers (ReLU); the default gives 43.8k parameters,
         about the default pose transformer's 43.2k.
+      yaw_encoding: as the transformer's (``PoseTransformerConfig.yaw_encoding``).
     """
 
     hidden_dims: tuple[int, ...] = (150, 150)
+    yaw_encoding: str = "periodic"
+
+    def __post_init__(self):
+        check_yaw_encoding(self.yaw_encoding)
 
 
 class PoseMLP(nn.Module):

@@ -204,7 +204,9 @@ def compare(source, checkpoint: str | None, seed: int, val_fraction: float,
     prior = PosePrior.load(checkpoint)
 
     fit_tuples, val_tuples = train_pose.split_validation(train_tuples, val_fraction, seed)
-    mlp = pose_baselines.PoseMLP(pose_baselines.PoseMLPConfig())
+    # The baselines read the affordances as the checkpoint's transformer does.
+    yaw_encoding = prior.config.yaw_encoding
+    mlp = pose_baselines.PoseMLP(pose_baselines.PoseMLPConfig(yaw_encoding=yaw_encoding))
     mlp_result = train_pose.train(
         mlp, fit_tuples, val_tuples, train_pose.TrainConfig(max_steps=mlp_max_steps, seed=seed))
     logging.info("MLP baseline: %d steps, converged %s, %.0f s",
@@ -213,7 +215,7 @@ def compare(source, checkpoint: str | None, seed: int, val_fraction: float,
     predictions = {
         "transformer": prior(test_affordances, test_references),
         "mean reference pose": pose_baselines.mean_reference_pose(test_affordances, test_references),
-        "nearest neighbour": pose_baselines.NearestNeighbour(train_tuples[0], train_tuples[2])(
+        "nearest neighbour": pose_baselines.NearestNeighbour(train_tuples[0], train_tuples[2], yaw_encoding)(
             test_affordances, test_references),
         "MLP": train_pose.predict(jax.jit(mlp.apply), mlp_result.variables,
                                   test_affordances, test_references),

@@ -25,9 +25,14 @@ Design choices the paper leaves open:
 - Joint limits: the read-out is squashed into each joint's range,
   ``low + (high − low) · sigmoid(z)``, so every output lies within the limits at training
   and inference alike (no clipping).
-- Input scaling: affordances are standardised with the training set's mean / std (held in the
-  ``stats`` variable collection, saved with the parameters); reference poses are mapped to
-  [−1, 1] by the joint ranges.
+- Yaw encoding (``yaw_encoding``, periodic by default): a grasp's closing axis has no sign,
+  so the hand's yaw is only defined modulo pi (``prior_inputs.hand_affordances`` keeps it
+  in [−pi/2, pi/2]); the network reads it as (cos 2 yaw, sin 2 yaw), so yaws just inside
+  either end of that range, the same grasp, are one input. ``linear`` reads the yaw as it
+  is (checkpoints trained before the option).
+- Input scaling: the affordance features are standardised with the training set's mean /
+  std (held in the ``stats`` variable collection, saved with the parameters); reference
+  poses are mapped to [−1, 1] by the joint ranges.
 - Optional boolean masks drop tokens from attention and from the pose mean, for callers with
   fewer valid tokens than M or N−1 (the first affordance must stay valid).
 """
@@ -42,9 +47,34 @@ import numpy as np
 
 from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES, FINGER_JOINTS
 
-AFFORDANCE_DIM = 6
-AFFORDANCE_STD_FLOOR = np.array([0.01, 0.01, 0.01, 0.1, 0.1, 0.1])  # metres, radians
+AFFORDANCE_DIM = 6  # (x, y, z, roll, pitch, yaw), what the prior is given.
+YAW_ENCODINGS = ("periodic", "linear")
 NUM_FINGER_JOINTS = len(FINGER_JOINTS)
+
+
+def check_yaw_encoding(yaw_encoding: str) -> None:
+    if yaw_encoding not in YAW_ENCODINGS:
+        raise ValueError(f"yaw_encoding must be one of {YAW_ENCODINGS}, got {yaw_encoding!r}")
+
+
+def affordance_features(affordances, yaw_encoding: str):
+    """(..., 6) affordances -> what the networks read: (..., 7) with the yaw as
+    (cos 2 yaw, sin 2 yaw) for ``periodic``, the affordances themselves for ``linear``.
+
+    NumPy in, NumPy out (float64 stays float64); JAX arrays and tracers stay JAX.
+    """
+    check_yaw_encoding(yaw_encoding)
+    if yaw_encoding == "linear":
+        return affordances
+    xp = jnp if isinstance(affordances, jax.Array) else np
+    twice_yaw = 2.0 * affordances[..., 5:]
+    return xp.concatenate([affordances[..., :5], xp.cos(twice_yaw), xp.sin(twice_yaw)], axis=-1)
+
+
+def feature_std_floor(yaw_encoding: str) -> np.ndarray:
+    """Per-feature floor of the standardising std: 1 cm, 0.1 rad, 0.1 for cos / sin."""
+    check_yaw_encoding(yaw_encoding)
+    return np.array([0.01] * 3 + [0.1] * (3 if yaw_encoding == "linear" else 4))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +89,8 @@ class PoseTransformerConfig:
       num_reference_poses: N − 1, reference-pose tokens per example (the paper's 4).
       residual: read out a correction to the mean of the reference poses (in the squashed
         space, starting at zero) instead of the pose itself.
+      yaw_encoding: how the affordances' yaw is read (``YAW_ENCODINGS``; see the module
+        docstring).
     """
 
     num_heads: int = 8
@@ -67,6 +99,10 @@ class PoseTransformerConfig:
     num_affordances: int = 5
     num_reference_poses: int = 4
     residual: bool = True
+    yaw_encoding: str = "periodic"
+
+    def __post_init__(self):
+        check_yaw_encoding(self.yaw_encoding)
 
     @property
     def d_model(self) -> int:
@@ -74,11 +110,14 @@ class PoseTransformerConfig:
 
 
 def scaled_inputs(module: nn.Module, affordances, reference_poses):
-    """Standardised affordances and [−1, 1]-scaled reference poses; declares ``stats``."""
-    mean = module.variable("stats", "affordance_mean", jnp.zeros, (AFFORDANCE_DIM,))
-    std = module.variable("stats", "affordance_std", jnp.ones, (AFFORDANCE_DIM,))
+    """Standardised affordance features (``module.config.yaw_encoding``) and [−1, 1]-scaled
+    reference poses; declares ``stats``."""
+    features = affordance_features(affordances, module.config.yaw_encoding)
+    size = (features.shape[-1],)
+    mean = module.variable("stats", "affordance_mean", jnp.zeros, size)
+    std = module.variable("stats", "affordance_std", jnp.ones, size)
     low, high = _joint_limits()
-    return (affordances - mean.value) / std.value, 2.0 * (reference_poses - low) / (high - low) - 1.0
+    return (features - mean.value) / std.value, 2.0 * (reference_poses - low) / (high - low) - 1.0
 
 
 def squash_to_limits(logits):
@@ -174,14 +213,16 @@ class PoseTransformer(nn.Module):
         return squash_to_limits(unsquash(mean_pose) + correction)
 
 
-def affordance_stats(affordances: np.ndarray) -> dict:
-    """Per-dimension mean / std of (n, M, 6) affordances, for the ``stats`` collection.
+def affordance_stats(affordances: np.ndarray, yaw_encoding: str) -> dict:
+    """Per-feature mean / std of (n, M, 6) affordances' features, for the ``stats`` collection.
 
-    The std is floored at 1 cm / 0.1 rad: the shipped grasp library's roll and pitch are
-    always 0, and a tiny std would turn any non-zero roll at inference into a huge input.
+    The std is floored (``feature_std_floor``): a library whose grasps all share a roll
+    would otherwise turn any other roll at inference into a huge input.
     """
-    flat = np.asarray(affordances, np.float64).reshape(-1, AFFORDANCE_DIM)
+    flat = affordance_features(
+        np.asarray(affordances, np.float64).reshape(-1, AFFORDANCE_DIM), yaw_encoding)
     return {
         "affordance_mean": jnp.asarray(flat.mean(0), jnp.float32),
-        "affordance_std": jnp.asarray(np.maximum(flat.std(0), AFFORDANCE_STD_FLOOR), jnp.float32),
+        "affordance_std": jnp.asarray(
+            np.maximum(flat.std(0), feature_std_floor(yaw_encoding)), jnp.float32),
     }

@@ -27,7 +27,10 @@ from tdrl_suite.models.pose_transformer import (
 )
 from tdrl_suite.tasks.joints import FINGER_JOINTS
 
-SCHEMA_VERSION = 2  # 2: the config has `residual`.
+SCHEMA_VERSION = 3  # 2: the config has `residual`; 3: it has `yaw_encoding`.
+# Checkpoints of schema 2 (the policies shipped before the option) were trained on the
+# yaw as it is.
+_SCHEMA_2_YAW_ENCODING = "linear"
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "data" / "pose_prior.msgpack"
 REGENERATE_COMMAND = "python -m launch.train_pose"
 
@@ -65,9 +68,14 @@ def load_checkpoint(path) -> tuple[PoseTransformerConfig, dict, dict]:
     if not isinstance(payload, dict) or set(payload) != expected_keys:
         found = sorted(payload) if isinstance(payload, dict) else type(payload).__name__
         raise CheckpointError(f"{path}: expected fields {sorted(expected_keys)}, found {found}")
-    if payload["schema_version"] != SCHEMA_VERSION:
+    if payload["schema_version"] not in (2, SCHEMA_VERSION):
         raise CheckpointError(
-            f"{path}: schema version {payload['schema_version']}, this code reads {SCHEMA_VERSION}")
+            f"{path}: schema version {payload['schema_version']}, this code reads 2 and "
+            f"{SCHEMA_VERSION}")
+    if payload["schema_version"] == 2:
+        if "yaw_encoding" in payload["config"]:
+            raise CheckpointError(f"{path}: a schema-2 config with a yaw_encoding")
+        payload["config"]["yaw_encoding"] = _SCHEMA_2_YAW_ENCODING
     if payload["joint_names"] != list(FINGER_JOINTS):
         raise CheckpointError(f"{path}: joint order differs from tdrl_suite.tasks.joints.FINGER_JOINTS")
     try:

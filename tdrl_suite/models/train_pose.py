@@ -150,7 +150,7 @@ def train(model: nn.Module, train_tuples: Tuples, val_tuples: Tuples, config: Tr
     optimiser, init_fn, train_step, apply_fn = _compiled(
         model, config.learning_rate, config.b1, config.b2)
     variables = init_fn(jax.random.PRNGKey(config.seed), affordances[:1], reference_poses[:1])
-    stats = affordance_stats(affordances)
+    stats = affordance_stats(affordances, model.config.yaw_encoding)
     # The cached apply_fn keeps the state's static fields equal across runs (no recompiles).
     state = train_state.TrainState.create(apply_fn=apply_fn, params=variables["params"],
                                           tx=optimiser)

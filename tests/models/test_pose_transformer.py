@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from tdrl_suite.models.pose_transformer import (
-    AttentionBlock, PoseTransformer, PoseTransformerConfig, affordance_stats, token_attention)
+    AttentionBlock, PoseTransformer, PoseTransformerConfig, affordance_features, affordance_stats,
+    token_attention)
 from tdrl_suite.tasks.joints import FINGER_JOINT_RANGES
 
 CONFIG = PoseTransformerConfig(num_heads=4, ff_dim=32)
@@ -30,8 +31,8 @@ def model_and_variables():
     params = dict(variables["params"])
     kernel = params["readout"]["kernel"]
     params["readout"] = dict(params["readout"], kernel=jax.random.normal(jax.random.PRNGKey(1), kernel.shape))
-    variables = {"params": params, "stats": {"affordance_mean": jnp.full(6, 0.3),
-                                             "affordance_std": jnp.full(6, 2.0)}}
+    variables = {"params": params, "stats": {"affordance_mean": jnp.full(7, 0.3),
+                                             "affordance_std": jnp.full(7, 2.0)}}
     return jax.jit(model.apply), variables
 
 
@@ -51,7 +52,8 @@ def test_shapes_heads_and_concatenating_residuals(model_and_variables):
     assert apply(variables, *_inputs(1, batch=7)).shape == (7, 22)
     params = variables["params"]
     d_model = CONFIG.d_model
-    for block, token_dim in (("affordance_encoder", 6 + 1), ("pose_encoder", 22), ("decoder", d_model)):
+    # Affordance tokens: x, y, z, roll, pitch, cos 2 yaw, sin 2 yaw and the target indicator.
+    for block, token_dim in (("affordance_encoder", 7 + 1), ("pose_encoder", 22), ("decoder", d_model)):
         attention = params[block]["MultiHeadDotProductAttention_0"]
         # d_k = d_v = d_model / h = 4 per head.
         assert attention["query"]["kernel"].shape == (token_dim, CONFIG.num_heads, 4)
@@ -117,10 +119,52 @@ def test_masked_tokens_do_not_affect_the_pose(model_and_variables):
     assert np.abs(np.asarray(apply(variables, affordances, poses) - pose)).max() > 1e-3
 
 
-def test_affordance_std_is_floored_for_constant_dimensions():
+@pytest.mark.parametrize("yaw_encoding", ["linear", "periodic"])
+def test_affordance_std_is_floored_for_constant_dimensions(yaw_encoding):
     affordances = np.random.default_rng(9).normal(size=(100, 5, 6))
-    affordances[..., 3:5] = 0.0  # Roll and pitch never vary, as in the shipped library.
-    std = np.asarray(affordance_stats(affordances)["affordance_std"])
+    affordances[..., 3:5] = 0.0  # Roll and pitch never vary, as in the shipped library v1.
+    std = np.asarray(affordance_stats(affordances, yaw_encoding)["affordance_std"])
+    features = affordance_features(affordances.reshape(-1, 6), yaw_encoding)
+    assert std.shape == (features.shape[1],)
     np.testing.assert_allclose(std[3:5], 0.1)
-    varying = [0, 1, 2, 5]
-    np.testing.assert_allclose(std[varying], affordances.reshape(-1, 6).std(0)[varying], rtol=1e-5)
+    varying = [0, 1, 2] + list(range(5, features.shape[1]))
+    np.testing.assert_allclose(std[varying], features.std(0)[varying], rtol=1e-5)
+
+
+def test_periodic_features_make_yaws_a_half_turn_apart_one_input():
+    rng = np.random.default_rng(3)
+    affordances = rng.normal(size=(50, 6))
+    turned = affordances.copy()
+    turned[:, 5] += np.pi * rng.choice([-1, 1], 50)
+    np.testing.assert_allclose(affordance_features(turned, "periodic"),
+                               affordance_features(affordances, "periodic"), atol=1e-12)
+    # A quarter turn is a different grasp axis: cos 2 yaw changes sign.
+    quarter = affordances.copy()
+    quarter[:, 5] += np.pi / 2
+    np.testing.assert_allclose(affordance_features(quarter, "periodic")[:, 5],
+                               -affordance_features(affordances, "periodic")[:, 5], atol=1e-12)
+    np.testing.assert_array_equal(affordance_features(affordances, "linear"), affordances)
+    assert affordance_features(affordances, "periodic").dtype == np.float64
+    with pytest.raises(ValueError, match="yaw_encoding must be one of"):
+        affordance_features(affordances, "circular")
+    with pytest.raises(ValueError, match="yaw_encoding must be one of"):
+        PoseTransformerConfig(yaw_encoding="circular")
+
+
+def test_the_network_reads_yaws_a_half_turn_apart_as_one_grasp(model_and_variables):
+    apply, variables = model_and_variables
+    affordances, poses = _inputs(5)
+    affordances[:, 0, 5] = np.float32(np.pi / 2 - 0.01)
+    turned = affordances.copy()
+    turned[:, 0, 5] -= np.float32(np.pi)  # -pi/2 - 0.01: just past the other end.
+    np.testing.assert_allclose(apply(variables, turned, poses), apply(variables, affordances, poses),
+                               atol=1e-5)
+    # ... where the linear encoding puts them at opposite ends.
+    linear = PoseTransformer(PoseTransformerConfig(num_heads=4, ff_dim=32, yaw_encoding="linear"))
+    linear_variables = jax.jit(linear.init)(jax.random.PRNGKey(0), affordances, poses)
+    params = dict(linear_variables["params"])
+    params["readout"] = dict(params["readout"], kernel=jax.random.normal(
+        jax.random.PRNGKey(1), params["readout"]["kernel"].shape))
+    linear_variables = {"params": params, "stats": linear_variables["stats"]}
+    assert np.abs(np.asarray(linear.apply(linear_variables, turned, poses)
+                             - linear.apply(linear_variables, affordances, poses))).max() > 1e-3

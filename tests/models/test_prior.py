@@ -96,12 +96,33 @@ def _corruptions(path):
         dict(payload, config=dict(payload["config"], num_heads=8)))
     yield "unknown config field", flax.serialization.msgpack_serialize(
         dict(payload, config=dict(payload["config"], depth=3)))
+    yield "unknown yaw encoding", flax.serialization.msgpack_serialize(
+        dict(payload, config=dict(payload["config"], yaw_encoding="circular")))
+    # Schema 2 predates the yaw encoding: its config cannot name one, and its stats are 6 wide.
+    yield "schema 2 naming a yaw encoding", flax.serialization.msgpack_serialize(
+        dict(payload, schema_version=2))
     params = dict(payload["variables"]["params"])
     del params["readout"]
     yield "missing array", flax.serialization.msgpack_serialize(
         dict(payload, variables=dict(payload["variables"], params=params)))
     yield "missing field", flax.serialization.msgpack_serialize(
         {k: v for k, v in payload.items() if k != "metadata"})
+
+
+def test_a_schema_2_checkpoint_loads_with_the_yaw_read_linearly(tuples, tmp_path):
+    """Policies shipped before the yaw encoding carry schema-2 priors trained on the raw yaw."""
+    linear = PoseTransformerConfig(num_heads=4, ff_dim=32, yaw_encoding="linear")
+    result = train_pose.train(PoseTransformer(linear), tuples, tuples,
+                              train_pose.TrainConfig(batch_size=64, learning_rate=3e-3, max_steps=4))
+    path = tmp_path / "schema2.msgpack"
+    prior.save_checkpoint(path, linear, result.variables, {"steps": 4})
+    payload = _payload(path)
+    config = {k: v for k, v in payload["config"].items() if k != "yaw_encoding"}
+    path.write_bytes(flax.serialization.msgpack_serialize(dict(payload, schema_version=2, config=config)))
+    loaded = PosePrior.load(path)
+    assert loaded.config == linear
+    expected = PosePrior(linear, result.variables)(tuples[0][:4], tuples[1][:4])
+    np.testing.assert_array_equal(loaded(tuples[0][:4], tuples[1][:4]), expected)
 
 
 def test_corrupt_checkpoints_raise_a_clear_error(checkpoint, tmp_path):

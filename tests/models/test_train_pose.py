@@ -107,8 +107,10 @@ def test_baselines_by_hand(tuples):
     np.testing.assert_allclose(pose_baselines.mean_reference_pose(affordances, references),
                                references.mean(axis=1))
     # Retrieval of a training query returns that query's own target.
-    retrieved = pose_baselines.NearestNeighbour(affordances, targets)(affordances[:10], references[:10])
-    np.testing.assert_array_equal(retrieved, targets[:10])
+    for yaw_encoding in ("linear", "periodic"):
+        retrieved = pose_baselines.NearestNeighbour(affordances, targets, yaw_encoding)(
+            affordances[:10], references[:10])
+        np.testing.assert_array_equal(retrieved, targets[:10])
 
 
 def test_mlp_baseline_trains_within_limits(tuples):

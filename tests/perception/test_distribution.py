@@ -4,6 +4,7 @@ import numpy as np
 
 from bench import perception as bench_perception
 from tdrl_suite.models import pose_dataset
+from tdrl_suite.models.pose_transformer import affordance_features
 
 
 def test_inside_fractions_count_each_dimension_and_all_six():
@@ -15,10 +16,13 @@ def test_inside_fractions_count_each_dimension_and_all_six():
 
 def test_training_box_holds_the_training_grasps_and_run_time_affordances_are_the_conditioner_s():
     libraries = pose_dataset.load_libraries()
-    box = bench_perception.training_box("apple", libraries)
     apple = libraries["apple"]
-    train = apple.perceived_affordances[apple.split == "train"].reshape(-1, 6)
-    assert bench_perception.inside_fractions(train, box)[-1] >= 0.9  # Within 1-99 % in each.
+    train = apple.perceived_affordances[apple.split == "train"].reshape(-1, 6).astype(np.float64)
+    for yaw_encoding in ("linear", "periodic"):
+        box = bench_perception.training_box("apple", yaw_encoding, libraries)
+        features = affordance_features(train, yaw_encoding)
+        assert box.shape == (2, features.shape[1])
+        assert bench_perception.inside_fractions(features, box)[-1] >= 0.9  # 1-99 % in each.
     perceived = bench_perception.run_time_affordances("relocate_apple", episodes=2)
     assert perceived.shape == (10, 6) and np.isfinite(perceived).all()
     # The conditioner's convention: a grasp from above has |yaw| <= pi / 2.
@@ -33,6 +37,9 @@ def test_distribution_reports_the_held_out_grasps_beside_run_time():
     assert len(held_out) and not any((held_out == row).all(axis=1).any()
                                      for row in apple.perceived_affordances[apple.split == "train"].reshape(-1, 6))
     report = bench_perception.distribution(["relocate_apple"], episodes=2)
-    box = bench_perception.training_box("apple", libraries)
-    assert report["held_out_inside_fraction"]["apple"] == bench_perception.inside_fractions(held_out, box)[-1]
+    # The box is drawn in the features the shipped prior reads.
+    assert report["yaw_encoding"] == bench_perception.shipped_yaw_encoding()
+    box = bench_perception.training_box("apple", report["yaw_encoding"], libraries)
+    features = affordance_features(held_out.astype(np.float64), report["yaw_encoding"])
+    assert report["held_out_inside_fraction"]["apple"] == bench_perception.inside_fractions(features, box)[-1]
     assert 0.0 <= report["inside_fraction"]["apple"] <= 1.0
