@@ -83,6 +83,11 @@ BOX_MARGIN = {"linear": np.array([0.002, 0.002, 0.002, 0.02, 0.02, 0.02]),
               "periodic": np.array([0.002, 0.002, 0.002, 0.02, 0.02, 0.02, 0.02])}
 
 
+def prior_features(affordances: np.ndarray, yaw_encoding: str) -> np.ndarray:
+    """(n, F) float64: (..., 6) affordances as the prior's network reads them."""
+    return affordance_features(np.asarray(affordances, np.float64).reshape(-1, 6), yaw_encoding)
+
+
 def shipped_yaw_encoding() -> str:
     """How the shipped prior reads the yaw (its checkpoint's config)."""
     from tdrl_suite.models import prior
@@ -97,7 +102,7 @@ def training_box(object_name: str, yaw_encoding: str, libraries=None) -> np.ndar
 
     libraries = pose_dataset.load_libraries() if libraries is None else libraries
     affordances = pose_dataset.make_tuples({object_name: libraries[object_name]}, "train")[0]
-    features = affordance_features(np.asarray(affordances, np.float64).reshape(-1, 6), yaw_encoding)
+    features = prior_features(affordances, yaw_encoding)
     margin = BOX_MARGIN[yaw_encoding]
     return np.percentile(features, [1, 99], axis=0) + np.stack([-margin, margin])
 
@@ -145,11 +150,9 @@ def distribution(task_names, episodes: int, yaw_encoding: str | None = None) -> 
     for name in task_names:
         object_name = name.removeprefix("relocate_")
         box = training_box(object_name, yaw_encoding, libraries)
-        fractions = inside_fractions(
-            affordance_features(run_time_affordances(name, episodes).astype(np.float64), yaw_encoding), box)
+        fractions = inside_fractions(prior_features(run_time_affordances(name, episodes), yaw_encoding), box)
         reference = inside_fractions(
-            affordance_features(held_out_affordances(libraries[object_name]).astype(np.float64),
-                                yaw_encoding), box)
+            prior_features(held_out_affordances(libraries[object_name]), yaw_encoding), box)
         result[object_name], held_out[object_name] = float(fractions[-1]), float(reference[-1])
         for label, row in ((name, fractions), ("  held-out grasps", reference)):
             print(f"{label:24s}" + "".join(f"{f:8.2f}" for f in row[:-1]) + f"{row[-1]:9.2f}")
