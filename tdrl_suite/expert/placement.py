@@ -183,7 +183,10 @@ TOP_GRASPS = {
     # The 2.4 cm handle lies flat on the table: few placements hold it (the scripted demo
     # with it: results/README.md, 'Scripted expert'; the demos use `demos.DEMO_GRASPS`).
     "hammer": (TopGrasp(0.0, 0.0, 0.0, 0.0, -0.03),),
-    "bottle": (TopGrasp(0.0, 0.0, -0.01, 0.0, -0.03),),
+    # The bottle's site sits 2 cm below its axis: 1 cm below, the grasp across the axis
+    # (hand yaw = bottle yaw) slipped out in the lift and shake, so the grasp library
+    # lacked those yaws; 2 cm below, it holds there (results/README.md, session 30).
+    "bottle": (TopGrasp(0.0, 0.0, -0.02, 0.0, -0.03),),
 }
 
 

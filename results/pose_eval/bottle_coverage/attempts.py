@@ -4,7 +4,8 @@ Replays `expert.grasps.synthesize`'s attempts (the same scene seeds, the same st
 the same order) and records, per attempt, the object's yaw, perception's first
 affordance's yaw (hand convention, as the prior is given it) and what happened to it:
 kept, or the first check it failed. Prints both yaws' histograms per outcome.
-usage (repository root): MUJOCO_GL=egl PYTHONPATH=. python results/pose_eval/bottle_coverage/attempts.py [OBJECT] [ATTEMPTS]
+usage (repository root): MUJOCO_GL=egl PYTHONPATH=. python results/pose_eval/bottle_coverage/attempts.py [OBJECT] [ATTEMPTS] [TAG]
+(TAG names the output: `<OBJECT>_attempts<TAG>.json`)
 """
 import collections
 import json
@@ -18,6 +19,7 @@ from tdrl_suite.models import prior_inputs
 
 object_name = sys.argv[1] if len(sys.argv) > 1 else "bottle"
 num_attempts = int(sys.argv[2]) if len(sys.argv) > 2 else 200
+tag = sys.argv[3] if len(sys.argv) > 3 else ""
 seed = 0  # launch.make_grasps' default
 env = tasks.load(f"relocate_{object_name}", seed=seed)
 env.reset()
@@ -72,7 +74,7 @@ for attempt in range(num_attempts):
     else:
         row["outcome"] = "kept"
         kept += 1
-json.dump(rows, open(f"results/pose_eval/bottle_coverage/{object_name}_attempts.json", "w"), indent=0)
+json.dump(rows, open(f"results/pose_eval/bottle_coverage/{object_name}_attempts{tag}.json", "w"), indent=0)
 outcomes = collections.Counter(r["outcome"] for r in rows)
 print(object_name, len(rows), "attempts:", dict(outcomes))
 for key, edges in (("object_yaw", np.linspace(-np.pi, np.pi, 9)),
