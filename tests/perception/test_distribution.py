@@ -1,10 +1,12 @@
 """`bench.perception --distribution`: run-time affordances against the prior's training box."""
 
 import numpy as np
+import pytest
 
 from bench import perception as bench_perception
 from tdrl_suite.models import pose_dataset
 from tdrl_suite.models.pose_transformer import affordance_features
+from tdrl_suite.tasks.props import OBJECT_NAMES
 
 
 def test_inside_fractions_count_each_dimension_and_all_six():
@@ -43,3 +45,16 @@ def test_distribution_reports_the_held_out_grasps_beside_run_time():
     features = affordance_features(held_out.astype(np.float64), report["yaw_encoding"])
     assert report["held_out_inside_fraction"]["apple"] == bench_perception.inside_fractions(features, box)[-1]
     assert 0.0 <= report["inside_fraction"]["apple"] <= 1.0
+
+
+@pytest.mark.parametrize("object_name", OBJECT_NAMES)
+def test_run_time_affordances_lie_in_the_training_box(object_name):
+    """Issue 13 item 3 on 20 episode starts per object: the library's grasps cover the scenes
+    perception meets at run time (the bottle's old library, whose grasps avoided its yaws
+    near 0 and pi, read 0.68 here; the shipped ones 0.96-1.00)."""
+    libraries = pose_dataset.load_libraries()
+    yaw_encoding = bench_perception.shipped_yaw_encoding()
+    box = bench_perception.training_box(object_name, yaw_encoding, libraries)
+    perceived = bench_perception.run_time_affordances(f"relocate_{object_name}", episodes=20)
+    features = bench_perception.prior_features(perceived, yaw_encoding)
+    assert bench_perception.inside_fractions(features, box)[-1] >= 0.9
