@@ -50,5 +50,8 @@ for name, seed, run, set0, set1 in ONE_MILLION:
     if not os.path.exists(os.path.join(RUNS, run)):
         continue
     table = f"{name}_lib2_2m_s{seed}"
-    print(f"{run:22s} {success(run, set0)!s:>7s} / {success(run, set1)!s:<6s}"
-          f" {success(table, 'eval.json')!s:>13s} / {success(table, 'eval_seed1.json')!s:<6s}")
+    line = (f"{run:22s} {success(run, set0)!s:>7s} / {success(run, set1)!s:<6s}"
+            f" {success(table, 'eval.json')!s:>13s} / {success(table, 'eval_seed1.json')!s:<6s}")
+    if set0 != "eval.json":  # Resumed to 2 M steps in the same workdir: its own 2 M figures too.
+        line += f"   this run at 2 M: {success(run, 'eval.json')} / {success(run, 'eval_seed1.json')}"
+    print(line)

@@ -185,7 +185,8 @@ TOP_GRASPS = {
     "hammer": (TopGrasp(0.0, 0.0, 0.0, 0.0, -0.03),),
     # The bottle's site sits 2 cm below its axis: 1 cm below, the grasp across the axis
     # (hand yaw = bottle yaw) slipped out in the lift and shake, so the grasp library
-    # lacked those yaws; 2 cm below, it holds there (results/README.md, session 30).
+    # lacked those yaws; 2 cm below, it holds there, and the expert succeeds as often
+    # (results/pose_eval/bottle_coverage/README.md).
     "bottle": (TopGrasp(0.0, 0.0, -0.02, 0.0, -0.03),),
 }
 
