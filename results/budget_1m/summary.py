@@ -21,6 +21,7 @@ ONE_MILLION = (
     ("hammer", 2, "hammer_1m_s2", "eval.json", "eval_seed1.json"),
     ("camera", 2, "camera_1m_s2", "eval.json", "eval_seed1.json"),
     ("light_bulb", 0, "light_bulb_1m_s0", "eval.json", "eval_seed1.json"),
+    ("apple", 0, "apple_1m_s0", "eval.json", "eval_seed1.json"),
 )
 
 
