@@ -14,12 +14,13 @@ import os
 
 OBJECTS = ("apple", "banana", "light_bulb", "camera", "hammer", "bottle")
 RUNS = "results/runs"
-# 1 M-step runs: (object, seed, run, eval file on set 0, on set 1).
+# 1 M-step runs: (object, seed, run, eval file on set 0, on set 1, and where the run was
+# resumed to 2 M steps, its 2 M eval files on set 0 and set 1).
 ONE_MILLION = (
-    ("bottle", 0, "bottle_lowsite_s0", "eval_1m.json", "eval_1m_seed1.json"),
+    ("bottle", 0, "bottle_lowsite_s0", "eval_1m.json", "eval_1m_seed1.json", "eval.json", "eval_seed1.json"),
     ("banana", 1, "banana_1m_s1", "eval.json", "eval_seed1.json"),
     ("hammer", 2, "hammer_1m_s2", "eval.json", "eval_seed1.json"),
-    ("camera", 2, "camera_1m_s2", "eval.json", "eval_seed1.json"),
+    ("camera", 2, "camera_1m_s2", "eval.json", "eval_seed1.json", "eval_2m.json", "eval_2m_seed1.json"),
     ("light_bulb", 0, "light_bulb_1m_s0", "eval.json", "eval_seed1.json"),
     ("apple", 0, "apple_1m_s0", "eval.json", "eval_seed1.json"),
 )
@@ -47,12 +48,12 @@ for name in OBJECTS:
 
 print("\nPart 2: trained to 1 M steps, against the table's 2 M-step run of the same object and seed")
 print(f"{'run':22s} {'1 M: set 0 / 1':>16s} {'2 M (table): set 0 / 1':>24s}")
-for name, seed, run, set0, set1 in ONE_MILLION:
+for name, seed, run, set0, set1, *resumed in ONE_MILLION:
     if not os.path.exists(os.path.join(RUNS, run)):
         continue
     table = f"{name}_lib2_2m_s{seed}"
     line = (f"{run:22s} {success(run, set0)!s:>7s} / {success(run, set1)!s:<6s}"
             f" {success(table, 'eval.json')!s:>13s} / {success(table, 'eval_seed1.json')!s:<6s}")
-    if set0 != "eval.json":  # Resumed to 2 M steps in the same workdir: its own 2 M figures too.
-        line += f"   this run at 2 M: {success(run, 'eval.json')} / {success(run, 'eval_seed1.json')}"
+    if resumed:  # Resumed to 2 M steps in the same workdir: its own 2 M figures too.
+        line += f"   this run at 2 M: {success(run, resumed[0])} / {success(run, resumed[1])}"
     print(line)
