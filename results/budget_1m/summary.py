@@ -15,14 +15,15 @@ import os
 OBJECTS = ("apple", "banana", "light_bulb", "camera", "hammer", "bottle")
 RUNS = "results/runs"
 # 1 M-step runs: (object, seed, run, eval file on set 0, on set 1, and where the run was
-# resumed to 2 M steps, its 2 M eval files on set 0 and set 1).
+# resumed to 2 M steps, its 2 M eval files on set 0 and set 1). Session 31 resumed four of
+# them to 1.5 M steps and renamed their 1 M files eval_1m*.json (results/budget_1p5m/).
 ONE_MILLION = (
     ("bottle", 0, "bottle_lowsite_s0", "eval_1m.json", "eval_1m_seed1.json", "eval.json", "eval_seed1.json"),
-    ("banana", 1, "banana_1m_s1", "eval.json", "eval_seed1.json"),
-    ("hammer", 2, "hammer_1m_s2", "eval.json", "eval_seed1.json"),
+    ("banana", 1, "banana_1m_s1", "eval_1m.json", "eval_1m_seed1.json"),
+    ("hammer", 2, "hammer_1m_s2", "eval_1m.json", "eval_1m_seed1.json"),
     ("camera", 2, "camera_1m_s2", "eval.json", "eval_seed1.json", "eval_2m.json", "eval_2m_seed1.json"),
-    ("light_bulb", 0, "light_bulb_1m_s0", "eval.json", "eval_seed1.json"),
-    ("apple", 0, "apple_1m_s0", "eval.json", "eval_seed1.json"),
+    ("light_bulb", 0, "light_bulb_1m_s0", "eval_1m.json", "eval_1m_seed1.json"),
+    ("apple", 0, "apple_1m_s0", "eval_1m.json", "eval_1m_seed1.json"),
 )
 
 
