@@ -4,11 +4,13 @@ For each run that stopped at a budget, or was resumed in its own workdir through
 (`results/runs/<run>/eval_<budget>.json` and `eval_<budget>_seed1.json`, the two held-out
 sets of 100 episodes; a run's `eval.json` / `eval_seed1.json` are its last budget's), the
 success rate at each budget, beside the headline table's 2 M-step run of the same object
-and seed (older prior, same recipe). Then the mean over the runs at 1.5 M steps, per object.
+and seed (older prior, same recipe). Then the mean over the runs at 1.5 M steps, per object, and the wall-clock of the runs
+trained alone with two actors (their `RUN.txt`).
 usage (repository root): python results/budget_1p5m/summary.py
 """
 import json
 import os
+import re
 
 RUNS = "results/runs"
 # (object, seed, run, {budget: (eval file on set 0, on set 1)}).
@@ -27,7 +29,6 @@ RUNS_BY_BUDGET = (
                                         "2M": ("eval.json", "eval_seed1.json")}),
     ("camera", 0, "camera_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
     ("hammer", 0, "hammer_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
-    ("camera", 1, "camera_1p5m_s1", {"1.5M": ("eval.json", "eval_seed1.json")}),
 )
 BUDGETS = ("1M", "1.5M", "2M")
 
@@ -61,3 +62,10 @@ print("\nAt 1.5 M steps, per object: seeds, mean of the two sets per seed, mean 
 for name, entries in at_1p5m.items():
     seeds = ", ".join(f"s{seed} {rate:.3f}" for seed, rate in sorted(entries))
     print(f"{name:12s} {seeds:40s} mean {sum(r for _, r in entries) / len(entries):.3f}")
+
+print("\nWall-clock of the 1.5 M-step runs trained alone with 2 actors (launch.run, start to exit)")
+for name, seed, run, budgets in RUNS_BY_BUDGET:
+    path = os.path.join(RUNS, run, "RUN.txt")
+    found = re.search(r"^wall: (\d+) s", open(path).read(), re.M) if os.path.exists(path) else None
+    if found:
+        print(f"{run:20s} {int(found.group(1)):5d} s ({int(found.group(1)) / 60:.1f} min)")
