@@ -29,6 +29,7 @@ RUNS_BY_BUDGET = (
                                         "2M": ("eval.json", "eval_seed1.json")}),
     ("camera", 0, "camera_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
     ("hammer", 0, "hammer_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
+    ("bottle", 0, "bottle_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
 )
 BUDGETS = ("1M", "1.5M", "2M")
 
