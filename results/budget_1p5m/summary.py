@@ -5,7 +5,7 @@ For each run that stopped at a budget, or was resumed in its own workdir through
 sets of 100 episodes; a run's `eval.json` / `eval_seed1.json` are its last budget's), the
 success rate at each budget, beside the headline table's 2 M-step run of the same object
 and seed (older prior, same recipe). Then the mean over the runs at 1.5 M steps, per object, and the wall-clock of the runs
-trained alone with two actors (their `RUN.txt`).
+trained with two actors (their `RUN.txt`, which says what ran beside them).
 usage (repository root): python results/budget_1p5m/summary.py
 """
 import json
@@ -13,23 +13,18 @@ import os
 import re
 
 RUNS = "results/runs"
-# (object, seed, run, {budget: (eval file on set 0, on set 1)}).
+# (object, seed, run, {budget: stem}): the budget's evaluations are <stem>.json (set 0)
+# and <stem>_seed1.json (set 1).
 RUNS_BY_BUDGET = (
-    ("apple", 0, "apple_1m_s0", {"1M": ("eval_1m.json", "eval_1m_seed1.json"),
-                                 "1.5M": ("eval_1p5m.json", "eval_1p5m_seed1.json")}),
-    ("banana", 1, "banana_1m_s1", {"1M": ("eval_1m.json", "eval_1m_seed1.json"),
-                                   "1.5M": ("eval_1p5m.json", "eval_1p5m_seed1.json")}),
-    ("light_bulb", 0, "light_bulb_1m_s0", {"1M": ("eval_1m.json", "eval_1m_seed1.json"),
-                                           "1.5M": ("eval_1p5m.json", "eval_1p5m_seed1.json")}),
-    ("hammer", 2, "hammer_1m_s2", {"1M": ("eval_1m.json", "eval_1m_seed1.json"),
-                                   "1.5M": ("eval_1p5m.json", "eval_1p5m_seed1.json")}),
-    ("camera", 2, "camera_1m_s2", {"1M": ("eval.json", "eval_seed1.json"),
-                                   "2M": ("eval_2m.json", "eval_2m_seed1.json")}),
-    ("bottle", 0, "bottle_lowsite_s0", {"1M": ("eval_1m.json", "eval_1m_seed1.json"),
-                                        "2M": ("eval.json", "eval_seed1.json")}),
-    ("camera", 0, "camera_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
-    ("hammer", 0, "hammer_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
-    ("bottle", 0, "bottle_1p5m_s0", {"1.5M": ("eval.json", "eval_seed1.json")}),
+    ("apple", 0, "apple_1m_s0", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
+    ("banana", 1, "banana_1m_s1", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
+    ("light_bulb", 0, "light_bulb_1m_s0", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
+    ("hammer", 2, "hammer_1m_s2", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
+    ("camera", 2, "camera_1m_s2", {"1M": "eval", "2M": "eval_2m"}),
+    ("bottle", 0, "bottle_lowsite_s0", {"1M": "eval_1m", "2M": "eval"}),
+    ("camera", 0, "camera_1p5m_s0", {"1.5M": "eval"}),
+    ("hammer", 0, "hammer_1p5m_s0", {"1.5M": "eval"}),
+    ("bottle", 0, "bottle_1p5m_s0", {"1.5M": "eval"}),
 )
 BUDGETS = ("1M", "1.5M", "2M")
 
@@ -39,8 +34,9 @@ def success(run, name):
     return json.load(open(path))["success_rate"] if os.path.exists(path) else None
 
 
-def pair(run, files):
-    rates = [success(run, name) for name in files]
+def pair(run, stem):
+    """The success rates on sets 0 and 1 from ``<stem>.json`` and ``<stem>_seed1.json``."""
+    rates = [success(run, f"{stem}{suffix}.json") for suffix in ("", "_seed1")]
     return None if None in rates else rates
 
 
@@ -56,7 +52,7 @@ for name, seed, run, budgets in RUNS_BY_BUDGET:
         cells.append(f"{rates[0]:7.2f} / {rates[1]:<6.2f}" if rates else f"{'':7s}   {'':6s}")
         if budget == "1.5M" and rates:
             at_1p5m.setdefault(name, []).append((seed, sum(rates) / 2))
-    table = pair(f"{name}_lib2_2m_s{seed}", ("eval.json", "eval_seed1.json"))
+    table = pair(f"{name}_lib2_2m_s{seed}", "eval")
     print(f"{run:20s} " + " ".join(cells) + f" {table[0]:12.2f} / {table[1]:<6.2f}")
 
 print("\nAt 1.5 M steps, per object: seeds, mean of the two sets per seed, mean over seeds")
@@ -64,7 +60,7 @@ for name, entries in at_1p5m.items():
     seeds = ", ".join(f"s{seed} {rate:.3f}" for seed, rate in sorted(entries))
     print(f"{name:12s} {seeds:40s} mean {sum(r for _, r in entries) / len(entries):.3f}")
 
-print("\nWall-clock of the 1.5 M-step runs trained alone with 2 actors (launch.run, start to exit)")
+print("\nWall-clock of the 1.5 M-step runs trained with 2 actors (launch.run, start to exit; RUN.txt says what ran beside)")
 for name, seed, run, budgets in RUNS_BY_BUDGET:
     path = os.path.join(RUNS, run, "RUN.txt")
     found = re.search(r"^wall: (\d+) s", open(path).read(), re.M) if os.path.exists(path) else None
