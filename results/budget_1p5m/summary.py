@@ -4,8 +4,8 @@ For each run that stopped at a budget, or was resumed in its own workdir through
 (`results/runs/<run>/eval_<budget>.json` and `eval_<budget>_seed1.json`, the two held-out
 sets of 100 episodes; a run's `eval.json` / `eval_seed1.json` are its last budget's), the
 success rate at each budget, beside the headline table's 2 M-step run of the same object
-and seed (older prior, same recipe). Then the mean over the runs at 1.5 M steps, per object, and the wall-clock of the runs
-trained with two actors (their `RUN.txt`, which says what ran beside them).
+and seed (older prior, same recipe). Then the mean over the runs at 1.5 M steps, per object, and the wall-clock of the fresh
+1.5 M-step runs (their `RUN.txt`, which says how many actors ran and what ran beside them).
 usage (repository root): python results/budget_1p5m/summary.py
 """
 import json
@@ -25,6 +25,13 @@ RUNS_BY_BUDGET = (
     ("camera", 0, "camera_1p5m_s0", {"1.5M": "eval"}),
     ("hammer", 0, "hammer_1p5m_s0", {"1.5M": "eval"}),
     ("bottle", 0, "bottle_1p5m_s0", {"1.5M": "eval"}),
+    ("hammer", 1, "hammer_1p5m_s1", {"1.5M": "eval"}),
+    ("camera", 1, "camera_1p5m_s1", {"1.5M": "eval"}),
+    ("bottle", 1, "bottle_1p5m_s1", {"1.5M": "eval"}),
+    ("banana", 0, "banana_1p5m_s0", {"1.5M": "eval"}),
+    ("camera", 2, "camera_1p5m_s2", {"1.5M": "eval"}),
+    ("bottle", 2, "bottle_1p5m_s2", {"1.5M": "eval"}),
+    ("banana", 2, "banana_1p5m_s2", {"1.5M": "eval"}),
 )
 BUDGETS = ("1M", "1.5M", "2M")
 
@@ -60,7 +67,7 @@ for name, entries in at_1p5m.items():
     seeds = ", ".join(f"s{seed} {rate:.3f}" for seed, rate in sorted(entries))
     print(f"{name:12s} {seeds:40s} mean {sum(r for _, r in entries) / len(entries):.3f}")
 
-print("\nWall-clock of the 1.5 M-step runs trained with 2 actors (launch.run, start to exit; RUN.txt says what ran beside)")
+print("\nWall-clock of the fresh 1.5 M-step runs (launch.run, start to exit; RUN.txt says how many actors and what ran beside)")
 for name, seed, run, budgets in RUNS_BY_BUDGET:
     path = os.path.join(RUNS, run, "RUN.txt")
     found = re.search(r"^wall: (\d+) s", open(path).read(), re.M) if os.path.exists(path) else None
