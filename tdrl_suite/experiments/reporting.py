@@ -120,11 +120,8 @@ def _span(values) -> str:
 def _budget(runs, agents) -> str:
     """The span of the runs' final step counts; per agent where the agents' spans differ,
     so that a column trained at another budget says so."""
-    final_steps = collections.defaultdict(list)
-    for run in runs:
-        if len(run["steps"]):
-            final_steps[run["agent"]].append(int(run["steps"][-1]))
-    spans = {agent: _span(final_steps[agent]) for agent in agents if final_steps[agent]}
+    spans = {agent: _span(int(run["steps"][-1]) for run in runs if run["agent"] == agent and len(run["steps"]))
+             for agent in agents if any(run["agent"] == agent and len(run["steps"]) for run in runs)}
     if len(set(spans.values())) == 1:
         return next(iter(spans.values()))
     return "; ".join(f"{span} ({agent})" for agent, span in spans.items())
