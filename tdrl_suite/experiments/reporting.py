@@ -117,16 +117,6 @@ def _span(values) -> str:
     return f"{values[0]:,}" if len(values) == 1 else f"{values[0]:,}–{values[-1]:,}"
 
 
-def _budget(runs, agents) -> str:
-    """The span of the runs' final step counts; per agent where the agents' spans differ,
-    so that a column trained at another budget says so."""
-    spans = {agent: _span(int(run["steps"][-1]) for run in runs if run["agent"] == agent and len(run["steps"]))
-             for agent in agents if any(run["agent"] == agent and len(run["steps"]) for run in runs)}
-    if len(set(spans.values())) == 1:
-        return next(iter(spans.values()))
-    return "; ".join(f"{span} ({agent})" for agent, span in spans.items())
-
-
 def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) -> tuple[str, str]:
     """Writes table1.md (with the paper's figures beside ours, and the budget and
     evaluation protocol of ``runs`` when given) and table1.csv; returns their paths."""
@@ -138,9 +128,9 @@ def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) 
                 "for the agents with runs on every object)."]
     if runs:
         markdown.append(
-            f"Budget: {_budget(runs, agents)} environment steps per run, demonstrations included; "
-            f"{_span(run['eval_episodes'] for run in runs)} evaluation episodes per run. "
-            "The paper's columns: its Table 1, after ~1e9 steps per policy.")
+            f"Budget: {_span(int(run['steps'][-1]) for run in runs if len(run['steps']))} environment "
+            f"steps per run, demonstrations included; {_span(run['eval_episodes'] for run in runs)} "
+            "evaluation episodes per run. The paper's columns: its Table 1, after ~1e9 steps per policy.")
     columns = [*agents, *PAPER_TABLE1]
     markdown += [
         "",

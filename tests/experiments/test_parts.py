@@ -218,14 +218,6 @@ def test_report_writes_markdown_csv_and_figure(tmp_path):
     assert iio.imread(str(tmp_path / "figure.png")).shape[2] in (3, 4)
 
 
-def test_table1_names_each_agents_budget_where_the_agents_budgets_differ(tmp_path):
-    runs = [_run("relocate_apple", "tdrl", seed, 1.0, np.zeros(iterations))
-            for seed, iterations in ((0, 20), (1, 30))] + [_run("relocate_apple", "npg", 0, 0.0, np.zeros(5))]
-    md_path, _ = reporting.write_table1(*reporting.table1(runs), str(tmp_path), runs)
-    with open(md_path) as f:
-        assert "Budget: 3,000–4,000 (tdrl); 1,500 (npg) environment steps per run" in f.read()
-
-
 def test_an_agent_has_one_colour_in_every_panel():
     runs = [_run("relocate_apple", "tdrl_dapg", 0, 1.0), _run("relocate_apple", "npg", 0, 0.0),
             _run("relocate_camera", "tdrl_dapg_dense", 0, 1.0)]
