@@ -117,6 +117,19 @@ def _span(values) -> str:
     return f"{values[0]:,}" if len(values) == 1 else f"{values[0]:,}–{values[-1]:,}"
 
 
+def _budget(agents, runs) -> str:
+    """The environment steps per run: one span, or where the agents' spans differ, each span
+    with the agents that ran it, so that a column trained for less does not hide in a range."""
+    by_span = {}
+    for agent in agents:
+        steps = [int(run["steps"][-1]) for run in runs if run["agent"] == agent and len(run["steps"])]
+        if steps:
+            by_span.setdefault(_span(steps), []).append(agent)
+    if len(by_span) == 1:
+        return next(iter(by_span))
+    return "; ".join(f"{span} ({', '.join(names)})" for span, names in by_span.items())
+
+
 def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) -> tuple[str, str]:
     """Writes table1.md (with the paper's figures beside ours, and the budget and
     evaluation protocol of ``runs`` when given) and table1.csv; returns their paths."""
@@ -128,7 +141,7 @@ def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) 
                 "for the agents with runs on every object)."]
     if runs:
         markdown.append(
-            f"Budget: {_span(int(run['steps'][-1]) for run in runs if len(run['steps']))} environment "
+            f"Budget: {_budget(agents, runs)} environment "
             f"steps per run, demonstrations included; {_span(run['eval_episodes'] for run in runs)} "
             "evaluation episodes per run. The paper's columns: its Table 1, after ~1e9 steps per policy.")
     columns = [*agents, *PAPER_TABLE1]

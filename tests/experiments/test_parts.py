@@ -218,6 +218,17 @@ def test_report_writes_markdown_csv_and_figure(tmp_path):
     assert iio.imread(str(tmp_path / "figure.png")).shape[2] in (3, 4)
 
 
+def test_the_budget_line_names_the_agents_of_each_span_where_they_differ(tmp_path):
+    runs = [_run("relocate_apple", "tdrl_dapg", 0, 1.0, (0.5, 0.9)),
+            _run("relocate_apple", "tdrl_dapg_dense", 0, 1.0, (0.5, 0.9, 1.0)),
+            _run("relocate_apple", "tdrl", 0, 0.0, (0.0, 0.0, 0.0)),
+            _run("relocate_apple", "npg", 0, 0.0, (0.0, 0.0, 0.0, 0.0))]
+    md_path, _ = reporting.write_table1(*reporting.table1(runs), str(tmp_path), runs)
+    with open(md_path) as f:
+        assert ("Budget: 1,200 (tdrl_dapg); 1,300 (tdrl_dapg_dense, tdrl); 1,400 (npg) environment steps "
+                "per run") in f.read()
+
+
 def test_an_agent_has_one_colour_in_every_panel():
     runs = [_run("relocate_apple", "tdrl_dapg", 0, 1.0), _run("relocate_apple", "npg", 0, 0.0),
             _run("relocate_camera", "tdrl_dapg_dense", 0, 1.0)]
