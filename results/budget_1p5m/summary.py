@@ -32,6 +32,10 @@ RUNS_BY_BUDGET = (
     ("camera", 2, "camera_1p5m_s2", {"1.5M": "eval"}),
     ("bottle", 2, "bottle_1p5m_s2", {"1.5M": "eval"}),
     ("banana", 2, "banana_1p5m_s2", {"1.5M": "eval"}),
+    ("light_bulb", 1, "light_bulb_1p5m_s1", {"1.5M": "eval"}),
+    ("light_bulb", 2, "light_bulb_1p5m_s2", {"1.5M": "eval"}),
+    ("apple", 1, "apple_1p5m_s1", {"1.5M": "eval"}),
+    ("apple", 2, "apple_1p5m_s2", {"1.5M": "eval"}),
 )
 BUDGETS = ("1M", "1.5M", "2M")
 
