@@ -38,7 +38,7 @@ _AGENT = flags.DEFINE_string(
 _SEED = flags.DEFINE_integer("seed", 0, "Seeds the learner and every episode.")
 _PRESET = flags.DEFINE_string(
     "preset", "quick",
-    "quick: 2 M environment steps in iterations of 96 x 200 (dm_control: 300 k in 2 x 1000); "
+    "quick: 1.5 M environment steps in iterations of 96 x 200 (dm_control: 300 k in 2 x 1000); "
     "paper: 5000 x 200 x 1000.")
 _REWARD = flags.DEFINE_string(
     "reward", None, "Relocate reward override (dense, sparse, pose); default: the agent's "

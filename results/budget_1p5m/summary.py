@@ -16,10 +16,10 @@ RUNS = "results/runs"
 # (object, seed, run, {budget: stem}): the budget's evaluations are <stem>.json (set 0)
 # and <stem>_seed1.json (set 1).
 RUNS_BY_BUDGET = (
-    ("apple", 0, "apple_1m_s0", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
-    ("banana", 1, "banana_1m_s1", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
-    ("light_bulb", 0, "light_bulb_1m_s0", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
-    ("hammer", 2, "hammer_1m_s2", {"1M": "eval_1m", "1.5M": "eval_1p5m"}),
+    ("apple", 0, "apple_1m_s0", {"1M": "eval_1m", "1.5M": "eval"}),
+    ("banana", 1, "banana_1m_s1", {"1M": "eval_1m", "1.5M": "eval"}),
+    ("light_bulb", 0, "light_bulb_1m_s0", {"1M": "eval_1m", "1.5M": "eval"}),
+    ("hammer", 2, "hammer_1m_s2", {"1M": "eval_1m", "1.5M": "eval"}),
     ("camera", 2, "camera_1m_s2", {"1M": "eval", "2M": "eval_2m"}),
     ("bottle", 0, "bottle_lowsite_s0", {"1M": "eval_1m", "2M": "eval"}),
     ("camera", 0, "camera_1p5m_s0", {"1.5M": "eval"}),

@@ -38,11 +38,13 @@ VARIANTS = {
 
 # Preset values for the flags a user leaves unset. A preset gives its budget either in
 # environment steps (demonstration recording included; the iterations follow from the
-# batch) or in iterations. `quick` is the learning issue's budget, 2 M steps in
-# iterations of 96 episodes of 200 steps (hand_dapg-sized batches; the runs behind it:
-# results/README.md); `paper` is the paper's 5000 iterations of 200 episodes of 1000 steps.
+# batch) or in iterations. `quick` is 1.5 M steps, inside the learning issue's 2 M: the
+# recipe keeps its 2 M success there and a run fits the wall-clock target
+# (results/budget_1p5m/). It runs in iterations of 96 episodes of 200 steps (hand_dapg-sized
+# batches; the runs behind it: results/README.md). `paper` is the paper's 5000 iterations
+# of 200 episodes of 1000 steps.
 PRESET_VALUES = {
-    "quick": dict(env_steps=2_000_000, num_iterations=None, num_episodes=96, horizon=200,
+    "quick": dict(env_steps=1_500_000, num_iterations=None, num_episodes=96, horizon=200,
                   eval_every=10, eval_episodes=10, video_every=50, checkpoint_every=10),
     "paper": dict(env_steps=None, num_iterations=5000, num_episodes=200, horizon=1000,
                   eval_every=50, eval_episodes=20, video_every=500, checkpoint_every=25),

@@ -12,12 +12,12 @@ UNSET = dict.fromkeys(config_lib.PRESET_VALUES["quick"])
 
 def test_unset_settings_take_the_presets_and_the_agents_defaults():
     config = config_lib.make_config("relocate_apple", None, 0, "quick", None, UNSET, {})
-    # The quick preset's 2 M steps: 200 k of demonstrations, then 93 iterations of 96 x 200.
-    assert (config.agent, config.reward, config.num_iterations) == ("tdrl_dapg", "pose", 93)
+    # The quick preset's 1.5 M steps: 200 k of demonstrations, then 67 iterations of 96 x 200.
+    assert (config.agent, config.reward, config.num_iterations) == ("tdrl_dapg", "pose", 67)
     assert config.npg == dataclasses.replace(npg.RECIPES["tdrl_dapg"], num_trajectories=96,
                                              max_episode_steps=200)
     scratch = config_lib.make_config("relocate_apple", "tdrl", 0, "quick", None, UNSET, {})
-    assert scratch.num_iterations == 2_000_000 // (96 * 200)
+    assert scratch.num_iterations == 1_500_000 // (96 * 200)
     dmc = config_lib.make_config("dmc:cartpole-balance", None, 0, "paper", None, UNSET, {})
     assert (dmc.agent, dmc.reward, dmc.horizon) == ("npg", None, 1000)
 
