@@ -141,9 +141,9 @@ def write_table1(agents, rows, output_dir: str, runs: list[dict] | None = None) 
                 "for the agents with runs on every object)."]
     if runs:
         markdown.append(
-            f"Budget: {_budget(agents, runs)} environment "
-            f"steps per run, demonstrations included; {_span(run['eval_episodes'] for run in runs)} "
-            "evaluation episodes per run. The paper's columns: its Table 1, after ~1e9 steps per policy.")
+            f"Budget: {_budget(agents, runs)} environment steps per run, demonstrations included; "
+            f"{_span(run['eval_episodes'] for run in runs)} evaluation episodes per run. "
+            "The paper's columns: its Table 1, after ~1e9 steps per policy.")
     columns = [*agents, *PAPER_TABLE1]
     markdown += [
         "",
