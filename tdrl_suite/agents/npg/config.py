@@ -196,11 +196,17 @@ RECIPES = {"npg": PAPER_NPG, "tdrl": PAPER_TDRL, "tdrl_dapg": DART_DAPG}
 # scored lower without them. The weights start LeCun-normal: sb3-contrib's orthogonal
 # initialisation (weight_init) was level on cheetah-run and lower on walker-walk and
 # cartpole-swingup.
+# Both networks read observations standardised by their running mean and std
+# (normalize_observations), where sb3-contrib's TRPO reads them raw: the suite's joint
+# velocities are an order of magnitude larger than its positions, and with the running
+# standardisation walker-walk and cheetah-run learned faster over 20 seeds each
+# (cartpole-swingup level).
 # bench/README.md ('Learning') has the runs against sb3-contrib's TRPO behind each value.
 DMC_NPG = NPGConfig(normalized_step_size=0.02, fvp_damping=0.1, kl_per_action_dimension=True,
                     discount=0.99, gae_lambda=0.95, value_epochs=10, value_batch_size=128,
                     value_targets="lambda_return", value_time_features=False,
-                    observation_clip=float("inf"), scale_value_targets=False)
+                    observation_clip=float("inf"), scale_value_targets=False,
+                    normalize_observations=True)
 DMC_RECIPES = {"npg": DMC_NPG}
 
 
