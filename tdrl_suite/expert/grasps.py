@@ -32,7 +32,7 @@ from tdrl_suite.tasks import joints
 LIBRARY_SCHEMA_VERSION = 2  # 2: grasps in the task's reset scenes, with the prior's inputs.
 LIBRARY_FILE = "grasp_library.npz"
 REGENERATE_COMMAND = "python -m launch.make_grasps"
-GRASPS_PER_OBJECT, TEST_FRACTION = 100, 0.2  # The test split: a fifth of the grasps.
+GRASPS_PER_OBJECT, TEST_FRACTION = 300, 0.2  # The test split: a fifth of the grasps.
 NUM_PERCEIVED = 5  # Affordances kept per scene: the prior's M (`pose_dataset.NUM_AFFORDANCES`).
 # Scene seeds come from SeedSequence([seed, _SCENE_STREAM, attempt]), away from the
 # seeds that evaluations and benchmarks reset the tasks with.

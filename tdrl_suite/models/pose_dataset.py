@@ -16,9 +16,8 @@ Finger poses are in `joints.FINGER_JOINTS` order (the library's `joint_names`).
 Training tuples take their target and references from an object's training grasps;
 `TRAIN_TUPLES_PER_OBJECT` (2,750, so 16,500 over six objects) distinct tuples are drawn
 per object. Test tuples take their target from the held-out grasps and the references
-from the training grasps; 250 over six objects, split as evenly as possible and spread
-evenly over each object's held-out grasps. Train and test targets are therefore
-disjoint grasps (and scenes).
+from the training grasps; 360 over six objects, one per held-out grasp (the library's 60
+per object). Train and test targets are therefore disjoint grasps (and scenes).
 """
 
 import numpy as np
@@ -29,7 +28,7 @@ from tdrl_suite.tasks.props import OBJECT_NAMES
 SPLITS = ("train", "test")
 NUM_AFFORDANCES, NUM_REFERENCES = 5, 4
 TRAIN_TUPLES_PER_OBJECT = 2750
-TEST_TUPLES = 250
+TEST_TUPLES = 360
 DEFAULT_SEED = 0
 
 

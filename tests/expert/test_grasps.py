@@ -10,14 +10,14 @@ from tdrl_suite.tasks import joints
 
 
 @pytest.mark.parametrize("object_name", tasks.OBJECT_NAMES)
-def test_shipped_library_has_a_hundred_grasps_split_80_20(object_name):
+def test_shipped_library_has_its_grasps_split_80_20(object_name):
     library = grasps.load_library(object_name)
     n = grasps.GRASPS_PER_OBJECT
     assert library.joint_names == joints.FINGER_JOINTS
     assert library.finger_poses.shape == (n, 22) and library.finger_commands.shape == (n, 22)
     assert library.affordances.shape == (n, 6) and library.placements.shape == (n, 8)
     assert library.perceived_affordances.shape == (n, grasps.NUM_PERCEIVED, 6)
-    assert sorted(library.split) == ["test"] * 20 + ["train"] * 80
+    assert sorted(library.split) == ["test"] * (n // 5) + ["train"] * (n - n // 5)
     low, high = joints.FINGER_JOINT_RANGES.T
     assert np.all(library.finger_poses >= low - 0.05) and np.all(library.finger_poses <= high + 0.05)
     # One scene per grasp, spread over the task's reset range.
@@ -48,7 +48,8 @@ def test_a_grasp_s_prior_inputs_are_what_the_conditioner_perceives_in_its_scene(
 def test_shipped_grasps_hold_through_the_shake_test(object_name):
     library = grasps.load_library(object_name)
     env = tasks.load(f"relocate_{object_name}", seed=0)
-    sample = range(0, len(library.split), 10)  # Every tenth: all 100 take a minute per object.
+    # Ten spread over the library: all of them take minutes per object.
+    sample = np.linspace(0, len(library.split) - 1, 10).astype(int)
     holds = np.array([grasps.replay_grasp(env, library.grasp(i)) for i in sample])
     assert holds.all(), f"grasps {np.flatnonzero(~holds)} of {object_name} drop the object"
     # The fingers do the holding: left in the pre-shape, the object falls.

@@ -19,7 +19,7 @@ def _rows(array):
 
 def test_shapes_and_counts():
     train, test = pose_dataset.load_tuples("train"), pose_dataset.load_tuples("test")
-    for (affordances, references, targets), n in ((train, 16_500), (test, 250)):
+    for (affordances, references, targets), n in ((train, 16_500), (test, 360)):
         assert affordances.shape == (n, 5, 6) and references.shape == (n, 4, 22)
         assert targets.shape == (n, 22)
         assert affordances.dtype == references.dtype == targets.dtype == np.float32
