@@ -95,16 +95,20 @@ def shipped_yaw_encoding() -> str:
     return prior.load_checkpoint(prior.SHIPPED_CHECKPOINT)[0].yaw_encoding
 
 
+def percentile_box(features: np.ndarray, yaw_encoding: str) -> np.ndarray:
+    """(2, F): the 1st and 99th percentiles of (n, F) features, widened by `BOX_MARGIN`."""
+    margin = BOX_MARGIN[yaw_encoding]
+    return np.percentile(features, [1, 99], axis=0) + np.stack([-margin, margin])
+
+
 def training_box(object_name: str, yaw_encoding: str, libraries=None) -> np.ndarray:
-    """(2, F): the 1st and 99th percentiles of the features of the affordances in the
-    object's training tuples, widened by `BOX_MARGIN`."""
+    """(2, F): `percentile_box` of the features of the affordances in the object's
+    training tuples."""
     from tdrl_suite.models import pose_dataset
 
     libraries = pose_dataset.load_libraries() if libraries is None else libraries
     affordances = pose_dataset.make_tuples({object_name: libraries[object_name]}, "train")[0]
-    features = prior_features(affordances, yaw_encoding)
-    margin = BOX_MARGIN[yaw_encoding]
-    return np.percentile(features, [1, 99], axis=0) + np.stack([-margin, margin])
+    return percentile_box(prior_features(affordances, yaw_encoding), yaw_encoding)
 
 
 def run_time_affordances(task_name: str, episodes: int, seed: int = 0) -> np.ndarray:

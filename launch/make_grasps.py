@@ -24,12 +24,16 @@ _PROCESSES = flags.DEFINE_integer("processes", 2, "worker processes, one object 
                                   lower_bound=1)
 
 
+class TooFewGraspsError(RuntimeError):
+    """Fewer grasps held than the library keeps; raised in a worker, shown as a usage error."""
+
+
 def _library(name: str, attempts: int, seed: int):
-    """(library, seconds) of one object; raises if too few grasps held."""
+    """(library, seconds) of one object; raises `TooFewGraspsError` if too few grasps held."""
     begin = time.time()
     holding = grasps.synthesize(name, attempts, seed, grasps.GRASPS_PER_OBJECT)
     if len(holding) < grasps.GRASPS_PER_OBJECT:
-        raise RuntimeError(f"{name}: only {len(holding)} of {grasps.GRASPS_PER_OBJECT} grasps "
+        raise TooFewGraspsError(f"{name}: only {len(holding)} of {grasps.GRASPS_PER_OBJECT} grasps "
                            f"held in {attempts} attempts; raise --attempts")
     return grasps.build_library(name, holding, seed), time.time() - begin
 
@@ -46,7 +50,7 @@ def main(argv):
         for name, future in futures.items():
             try:
                 libraries[name], seconds = future.result()
-            except RuntimeError as error:
+            except TooFewGraspsError as error:
                 raise app.UsageError(str(error)) from error
             logging.info("%s: %d grasps (%.1f s)", name, len(libraries[name].split), seconds)
     output = _OUTPUT.value or str(grasps.default_library_path())

@@ -27,6 +27,7 @@ import numpy as np
 
 from bench import perception as bench_perception
 from tdrl_suite import perception, tasks
+from tdrl_suite.expert.grasps import NUM_PERCEIVED
 from tdrl_suite.models import prior_inputs
 from tdrl_suite.tasks import relocate
 
@@ -34,7 +35,7 @@ SCENES, SPLITS, LIBRARY, RUN_TIME = 1000, 200, 80, 200
 
 
 def perceive_scenes(object_name, count, seed, margin=0.0):
-    """(count, 5, 7): the prior's features of the affordances perceived in `count` resets."""
+    """(count, NUM_PERCEIVED, 7): the prior's features of the affordances perceived in `count` resets."""
     env = tasks.load(f"relocate_{object_name}", seed=seed)
     rng = np.random.default_rng(seed)
     (x_low, x_high), (y_low, y_high) = relocate.OBJECT_X_RANGE, relocate.OBJECT_Y_RANGE
@@ -48,22 +49,17 @@ def perceive_scenes(object_name, count, seed, margin=0.0):
                           quaternion=prop.spec.resting_quaternion(rng.uniform(-np.pi, np.pi)))
             env.physics.forward()
         try:
-            percept = perception.perceive(env.physics, num_affordances=5, seed=rng)
+            percept = perception.perceive(env.physics, num_affordances=NUM_PERCEIVED, seed=rng)
         except perception.PerceptionError:
             continue
-        affordances = prior_inputs.prior_affordances(percept, 5)
+        affordances = prior_inputs.prior_affordances(percept, NUM_PERCEIVED)
         scenes.append(bench_perception.prior_features(affordances, "periodic"))
     return np.stack(scenes)
 
 
-def box_of(features):
-    margin = bench_perception.BOX_MARGIN["periodic"]
-    return np.percentile(features, [1, 99], axis=0) + np.stack([-margin, margin])
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("objects", nargs="*", default=["apple", "banana", "light_bulb", "camera", "hammer", "bottle"])
+    parser.add_argument("objects", nargs="*", default=list(tasks.OBJECT_NAMES))
     parser.add_argument("--placement_margin", type=float, default=0.0)
     parser.add_argument("--library_scenes", type=int, default=LIBRARY, help="scenes the box is built from")
     parser.add_argument("--seed", type=int, default=0)
@@ -81,8 +77,9 @@ def main():
             order = rng.permutation(SCENES)
             run_rows = order[:RUN_TIME]
             library_rows = order[RUN_TIME:RUN_TIME + args.library_scenes]
-            box = box_of(library[library_rows].reshape(-1, 7))
-            fractions.append(bench_perception.inside_fractions(run_time[run_rows].reshape(-1, 7), box)[-1])
+            features = library.shape[-1]
+            box = bench_perception.percentile_box(library[library_rows].reshape(-1, features), "periodic")
+            fractions.append(bench_perception.inside_fractions(run_time[run_rows].reshape(-1, features), box)[-1])
         fractions = np.array(fractions)
         print(f"{name:12s} {fractions.mean():6.3f} {fractions.std():6.3f} {np.percentile(fractions, 5):6.3f}"
               f" {np.percentile(fractions, 95):6.3f} {(fractions >= 0.95).mean():9.2f}", flush=True)
