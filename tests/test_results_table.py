@@ -1,6 +1,9 @@
-"""The README's headline table is results/table1.md, and that is what results/sweep regenerates."""
+"""The README's headline table is results/table1.md, and that is what results/sweep regenerates;
+the tables of other libraries' runs are what their sweeps regenerate."""
 
 import pathlib
+
+import pytest
 
 from tdrl_suite.experiments import reporting
 
@@ -16,4 +19,12 @@ def test_the_readme_shows_results_table1_as_the_committed_runs_regenerate_it(tmp
     assert shown == committed
     runs = reporting.collect_runs(str(ROOT / "results" / "sweep"))
     reporting.write_table1(*reporting.table1(runs), str(tmp_path), runs)
+    assert (tmp_path / "table1.md").read_text().strip() == committed
+
+
+@pytest.mark.parametrize("sweep, table_dir", [("sweep_lib1", "lib1"), ("sweep_lib300", "lib300")])
+def test_each_archived_table_is_what_its_sweep_regenerates(tmp_path, sweep, table_dir):
+    runs = reporting.collect_runs(str(ROOT / "results" / sweep))
+    reporting.write_table1(*reporting.table1(runs), str(tmp_path), runs)
+    committed = (ROOT / "results" / table_dir / "table1.md").read_text().strip()
     assert (tmp_path / "table1.md").read_text().strip() == committed
