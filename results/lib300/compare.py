@@ -17,8 +17,11 @@ RESULTS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def rates(run_dir):
-    return [json.load(open(os.path.join(run_dir, name)))["success_rate"]
-            for name in ("eval.json", "eval_seed1.json")]
+    success = []
+    for name in ("eval.json", "eval_seed1.json"):
+        with open(os.path.join(run_dir, name)) as f:
+            success.append(json.load(f)["success_rate"])
+    return success
 
 
 def old_run(object_name, seed):

@@ -6,8 +6,8 @@ against the noise the prior is trained with (`train_pose.TrainConfig.affordance_
 For each object: the run-time affordances of `bench.perception --distribution` (200 episodes,
 its seed), the rows outside the training tuples' box, and per feature how far beyond the box's
 edge they lie, in units of that feature's training-noise std; then the fraction inside the
-1-99 % box of the inputs the network is trained on (the training tuples with the noise drawn
-as `train_pose.train` draws it, seed 0), a different box from the issue's.
+1-99 % box of inputs like those the network is trained on (the training tuples with one draw
+of the noise `train_pose.train` adds, seed 0), a different box from the issue's.
 """
 
 import sys
